@@ -1,0 +1,160 @@
+"""YAML configs read at the edge: typed getters that name the file and the field on error.
+
+Gesture and condition files map to frozen dataclasses through these helpers, so every loader
+refuses unknown keys, wrong types, NaN and out-of-range values the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+
+class ConfigError(ValueError):
+    """A config file holds a value the loader cannot accept."""
+
+    def __init__(self, path: Path | str, field: str, message: str):
+        self.path, self.field = str(path), field
+        where = f"{self.path}: field '{field}'" if field else self.path
+        super().__init__(f"{where}: {message}")
+
+
+class Fields:
+    """Typed access to one YAML mapping; ``where`` is the dotted path of the mapping itself."""
+
+    def __init__(self, mapping: Any, path: Path | str, where: str = ""):
+        self.path, self.where = path, where
+        if not isinstance(mapping, Mapping):
+            raise ConfigError(path, where, f"expected a mapping, got {type(mapping).__name__}")
+        self.mapping = mapping
+
+    def name(self, key: str) -> str:
+        return f"{self.where}.{key}" if self.where else key
+
+    def error(self, key: str, message: str) -> ConfigError:
+        return ConfigError(self.path, self.name(key), message)
+
+    def check_keys(self, allowed: Iterable[str], required: Iterable[str] = ()) -> None:
+        allowed = set(allowed)
+        for key in self.mapping:
+            if key not in allowed:
+                raise self.error(str(key), f"unknown key; valid keys: {', '.join(sorted(allowed))}")
+        for key in required:
+            if key not in self.mapping:
+                raise self.error(key, "missing required key")
+
+    def has(self, key: str) -> bool:
+        return key in self.mapping
+
+    def raw(self, key: str, default: Any = None) -> Any:
+        return self.mapping.get(key, default)
+
+    def number(
+        self,
+        key: str,
+        default: float | None = None,
+        *,
+        minimum: float | None = None,
+        maximum: float | None = None,
+        positive: bool = False,
+    ) -> float:
+        if key not in self.mapping:
+            if default is None:
+                raise self.error(key, "missing required number")
+            return float(default)
+        value = self.mapping[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.error(key, f"expected a number, got {value!r}")
+        value = float(value)
+        if math.isnan(value) or math.isinf(value):
+            raise self.error(key, f"must be a finite number, got {value}")
+        if positive and value <= 0.0:
+            raise self.error(key, f"must be positive, got {value:g}")
+        if minimum is not None and value < minimum:
+            raise self.error(key, f"must be >= {minimum:g}, got {value:g}")
+        if maximum is not None and value > maximum:
+            raise self.error(key, f"must be <= {maximum:g}, got {value:g}")
+        return value
+
+    def integer(self, key: str, default: int | None = None, *, minimum: int | None = None) -> int:
+        if key not in self.mapping:
+            if default is None:
+                raise self.error(key, "missing required integer")
+            return default
+        value = self.mapping[key]
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(key, f"expected an integer, got {value!r}")
+        if minimum is not None and value < minimum:
+            raise self.error(key, f"must be >= {minimum}, got {value}")
+        return value
+
+    def string(self, key: str, default: str | None = None) -> str:
+        if key not in self.mapping:
+            if default is None:
+                raise self.error(key, "missing required string")
+            return default
+        value = self.mapping[key]
+        if not isinstance(value, str) or not value.strip():
+            raise self.error(key, f"expected a non-empty string, got {value!r}")
+        return value
+
+    def choice(self, key: str, choices: Iterable[str], default: str | None = None) -> str:
+        choices = tuple(choices)
+        value = self.string(key, default)
+        if value not in choices:
+            raise self.error(key, f"unknown value {value!r}; valid choices: {', '.join(choices)}")
+        return value
+
+    def boolean(self, key: str, default: bool | None = None) -> bool:
+        if key not in self.mapping:
+            if default is None:
+                raise self.error(key, "missing required boolean")
+            return default
+        value = self.mapping[key]
+        if not isinstance(value, bool):
+            raise self.error(key, f"expected true or false, got {value!r}")
+        return value
+
+    def vector(self, key: str, length: int, default: Iterable[float] | None = None) -> tuple:
+        if key not in self.mapping:
+            if default is None:
+                raise self.error(key, f"missing required list of {length} numbers")
+            return tuple(float(v) for v in default)
+        value = self.mapping[key]
+        if not isinstance(value, (list, tuple)) or len(value) != length:
+            raise self.error(key, f"expected a list of {length} numbers, got {value!r}")
+        out = []
+        for i, item in enumerate(value):
+            if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(
+                item
+            ):
+                raise self.error(f"{key}[{i}]", f"expected a finite number, got {item!r}")
+            out.append(float(item))
+        return tuple(out)
+
+    def sub(self, key: str) -> Fields:
+        return Fields(self.mapping.get(key), self.path, self.name(key))
+
+    def list_of_fields(self, key: str) -> list[Fields]:
+        value = self.mapping.get(key)
+        if not isinstance(value, list) or not value:
+            raise self.error(key, "expected a non-empty list")
+        return [Fields(item, self.path, f"{self.name(key)}[{i}]") for i, item in enumerate(value)]
+
+
+def load_yaml(path: Path | str) -> Fields:
+    """Reads one YAML file whose top level is a mapping."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(path, "", f"cannot read: {exc.strerror}") from exc
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError(path, "", f"not valid YAML: {exc}") from exc
+    return Fields(data, path)
