@@ -1,0 +1,160 @@
+"""Encode and decode the dataset's videos: H.264 (libx264, yuv420p) in MP4, through PyAV.
+
+H.264 yuv420p in MP4 with the index at the front (``+faststart``) is what browsers, Hugging
+Face's viewer, torchvision and decord all read. One encoder thread and fixed options make the
+bytes a pure function of the frames, so a resumed dataset equals an uninterrupted one. A video
+is written under a temporary name beside its destination and renamed only once it is complete:
+a file named ``*.mp4`` is always a whole video.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable, Iterator
+from fractions import Fraction
+from pathlib import Path
+
+import av
+import numpy as np
+
+CODEC = "libx264"
+PIX_FMT = "yuv420p"
+PRESET = "veryfast"  # about 1,300 frames/s at 320 x 256 on one core; quality set by CRF
+CRF = 18  # visually lossless for these scenes; lower is larger
+CONTAINER_OPTIONS = {"movflags": "+faststart", "fflags": "+bitexact"}
+MAX_FPS = 240.0
+
+
+def frame_rate(fps: float) -> Fraction:
+    """The exact rational rate for ``fps`` (30 -> 30/1, 29.97 -> 30000/1001)."""
+    if not (np.isfinite(fps) and 0.0 < fps <= MAX_FPS):
+        raise ValueError(f"fps={fps} must be in (0, {MAX_FPS:g}]")
+    return Fraction(fps).limit_denominator(1001)
+
+
+def temporary_path(dest: Path) -> Path:
+    """Where ``dest`` is written before the rename: same folder, hidden, not ``*.mp4``."""
+    return dest.with_name(f".{dest.name}.{os.getpid()}.tmp")
+
+
+class VideoWriter:
+    """Writes RGB frames to ``path`` as H.264 MP4; the file appears only on :meth:`close`.
+
+    Use as a context manager: leaving the block normally renames the finished file into place;
+    leaving it with an exception deletes the partial file and leaves ``path`` untouched.
+    """
+
+    def __init__(self, path: str | os.PathLike, *, width: int, height: int, fps: float,
+                 crf: int = CRF, preset: str = PRESET):
+        if width <= 0 or height <= 0 or width % 2 or height % 2:
+            raise ValueError(f"video size {width}x{height}: H.264 yuv420p needs positive even sides")
+        self.path = Path(path)
+        self.width, self.height = int(width), int(height)
+        self.num_frames = 0
+        self._tmp = temporary_path(self.path)
+        self._container = av.open(str(self._tmp), "w", format="mp4", options=CONTAINER_OPTIONS)
+        stream = self._container.add_stream(CODEC, rate=frame_rate(fps))
+        stream.width, stream.height, stream.pix_fmt = self.width, self.height, PIX_FMT
+        stream.codec_context.thread_count = 1
+        stream.options = {"preset": preset, "crf": str(crf), "threads": "1"}
+        self._stream = stream
+        self._done = False
+
+    def write(self, rgb: np.ndarray) -> None:
+        """Append one (height, width, 3) uint8 RGB frame."""
+        if rgb.dtype != np.uint8 or rgb.shape != (self.height, self.width, 3):
+            raise ValueError(
+                f"frame {self.num_frames} of {self.path.name}: expected uint8 "
+                f"({self.height}, {self.width}, 3), got {rgb.dtype} {rgb.shape}"
+            )
+        frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(rgb), format="rgb24")
+        frame.pts = self.num_frames
+        self._container.mux(self._stream.encode(frame))
+        self.num_frames += 1
+
+    def close(self) -> Path:
+        """Flush the encoder, finish the MP4 and rename it to :attr:`path`."""
+        if self._done:
+            return self.path
+        if self.num_frames == 0:
+            self.abort()
+            raise ValueError(f"{self.path.name}: a video needs at least one frame")
+        self._container.mux(self._stream.encode(None))
+        self._container.close()
+        os.replace(self._tmp, self.path)
+        self._done = True
+        return self.path
+
+    def abort(self) -> None:
+        """Drop the partial file; :attr:`path` is left as it was."""
+        if self._done:
+            return
+        self._done = True
+        try:
+            self._container.close()
+        except Exception:  # noqa: BLE001 - the partial file is deleted either way
+            pass
+        self._tmp.unlink(missing_ok=True)
+
+    def __enter__(self) -> VideoWriter:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is None:
+            self.close()
+        else:
+            self.abort()
+
+
+def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], *, fps: float) -> int:
+    """Encode ``frames`` (uint8 RGB, all one size) to ``path``; returns the number written."""
+    frames = iter(frames)
+    first = next(frames, None)
+    if first is None:
+        raise ValueError(f"{Path(path).name}: a video needs at least one frame")
+    height, width = first.shape[:2]
+    with VideoWriter(path, width=width, height=height, fps=fps) as writer:
+        writer.write(first)
+        for rgb in frames:
+            writer.write(rgb)
+    return writer.num_frames
+
+
+def iter_frames(path: str | os.PathLike) -> Iterator[np.ndarray]:
+    """Decode every frame of ``path`` as (height, width, 3) uint8 RGB, in order."""
+    with av.open(str(path)) as container:
+        stream = container.streams.video[0]
+        stream.thread_type = "AUTO"
+        for frame in container.decode(stream):
+            yield frame.to_ndarray(format="rgb24")
+
+
+def read_frames(path: str | os.PathLike) -> np.ndarray:
+    """All frames of ``path`` as one (N, height, width, 3) uint8 array."""
+    frames = list(iter_frames(path))
+    if not frames:
+        raise ValueError(f"{path}: no video frames")
+    return np.stack(frames)
+
+
+def count_frames(path: str | os.PathLike, *, decode: bool = False) -> int:
+    """Number of frames in ``path``: packets demuxed (fast), or frames decoded (``decode``)."""
+    with av.open(str(path)) as container:
+        stream = container.streams.video[0]
+        if decode:
+            return sum(1 for _ in container.decode(stream))
+        return sum(1 for packet in container.demux(stream) if packet.size > 0)
+
+
+def probe(path: str | os.PathLike) -> dict:
+    """Codec, pixel format, size, rate and frame count as the container states them."""
+    with av.open(str(path)) as container:
+        stream = container.streams.video[0]
+        return {
+            "codec": stream.codec_context.name,
+            "pix_fmt": stream.codec_context.pix_fmt,
+            "width": stream.codec_context.width,
+            "height": stream.codec_context.height,
+            "fps": float(stream.average_rate) if stream.average_rate else None,
+            "frames": int(stream.frames),
+        }
