@@ -47,7 +47,7 @@ class VideoWriter:
     def __init__(self, path: str | os.PathLike, *, width: int, height: int, fps: float,
                  crf: int = CRF, preset: str = PRESET):
         if width <= 0 or height <= 0 or width % 2 or height % 2:
-            raise ValueError(f"video size {width}x{height}: H.264 yuv420p needs positive even sides")
+            raise ValueError(f"video size {width}x{height}: H.264 yuv420p needs even sides > 0")
         self.path = Path(path)
         self.width, self.height = int(width), int(height)
         self.num_frames = 0
@@ -81,6 +81,11 @@ class VideoWriter:
             raise ValueError(f"{self.path.name}: a video needs at least one frame")
         self._container.mux(self._stream.encode(None))
         self._container.close()
+        fd = os.open(self._tmp, os.O_RDONLY)
+        try:
+            os.fsync(fd)  # the bytes are on disk before the name says the video is complete
+        finally:
+            os.close(fd)
         os.replace(self._tmp, self.path)
         self._done = True
         return self.path

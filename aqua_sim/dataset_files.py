@@ -1,0 +1,300 @@
+"""The dataset's files: every writer of ``OUT/`` lives here, and every write is atomic.
+
+A file is written under a hidden temporary name in its destination folder, flushed to disk and
+renamed into place (``os.replace``), so a name that looks complete always holds a complete file;
+a killed run leaves at most ``.*.tmp`` files, which the next run deletes. Bytes are a pure
+function of the content (no time stamps, sorted records), so a resumed dataset is byte-for-byte
+the one an uninterrupted run makes.
+
+Layout (see README, "The dataset")::
+
+    OUT/dataset.json, classInd.txt
+    OUT/{train,test}/NN_CLASS/<clip>.mp4, OUT/{train,test}/metadata.jsonl
+    OUT/annotations/{train,test}.txt
+    OUT/ground_truth/<clip>.npz
+    OUT/layers/<clip>.npz          (only with --layers)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import json
+import os
+import zipfile
+from collections.abc import Iterable, Iterator
+from pathlib import Path
+
+import numpy as np
+
+SPLITS = ("train", "test")
+DATASET_JSON = "dataset.json"
+CLASS_IND = "classInd.txt"
+METADATA = "metadata.jsonl"
+LOCK_FILE = ".generate.lock"
+# Entries of OUT that the generator owns; ``--overwrite`` removes exactly these.
+OWNED_ENTRIES = (DATASET_JSON, CLASS_IND, "train", "test", "annotations", "ground_truth", "layers")
+DEPTH_UNIT_M = 0.001  # depth layer stored as uint16 millimetres
+DEPTH_MAX_M = 65.535  # 65535 mm: this far or farther, or no geometry (open water)
+_ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)  # fixed member time stamp: npz bytes depend on content only
+
+
+# -- atomic writes ---------------------------------------------------------------------------
+
+
+def temporary_path(dest: Path) -> Path:
+    """Hidden sibling of ``dest`` for writing; ``*.tmp`` never matches a dataset file pattern."""
+    return dest.with_name(f".{dest.name}.{os.getpid()}.tmp")
+
+
+@contextlib.contextmanager
+def atomic_open(dest: str | os.PathLike, mode: str = "wb") -> Iterator:
+    """Open a temporary file that replaces ``dest`` when the block completes, or vanishes."""
+    dest = Path(dest)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = temporary_path(dest)
+    try:
+        text_args = {} if "b" in mode else {"encoding": "utf-8", "newline": "\n"}
+        with open(tmp, mode, **text_args) as f:
+            yield f
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, dest)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_text(dest: str | os.PathLike, text: str) -> None:
+    with atomic_open(dest, "w") as f:
+        f.write(text)
+
+
+def write_json(dest: str | os.PathLike, obj) -> None:
+    write_text(dest, json.dumps(obj, indent=2, sort_keys=False, allow_nan=False) + "\n")
+
+
+def fsync_file(path: str | os.PathLike) -> None:
+    """Flush a file another library wrote (e.g. an MP4 by PyAV) before it is renamed."""
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def remove_stale_temporaries(out_dir: Path) -> int:
+    """Delete ``.*.tmp`` files a killed run left under ``out_dir``; returns how many."""
+    removed = 0
+    for entry in OWNED_ENTRIES + ("",):
+        folder = out_dir / entry
+        if not folder.is_dir():
+            continue
+        pattern = ".*.tmp" if entry == "" else "**/.*.tmp"
+        for tmp in folder.glob(pattern):
+            if tmp.is_file():
+                tmp.unlink(missing_ok=True)
+                removed += 1
+    return removed
+
+
+# -- npz with deterministic bytes -----------------------------------------------------------
+
+
+def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
+    """A compressed ``.npz`` (readable by ``np.load``) whose bytes depend on the arrays only.
+
+    ``np.savez_compressed`` stamps each member with the current time; this writes the same
+    format with a fixed stamp, so re-rendering a clip reproduces its file exactly.
+    """
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", zipfile.ZIP_DEFLATED) as zf:
+        for key, value in arrays.items():
+            array = np.asarray(value)
+            if array.dtype == object:
+                raise TypeError(f"npz array {key!r} has dtype object")
+            info = zipfile.ZipInfo(f"{key}.npy", date_time=_ZIP_EPOCH)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            with zf.open(info, "w", force_zip64=True) as member:
+                np.lib.format.write_array(member, np.ascontiguousarray(array), allow_pickle=False)
+    return buf.getvalue()
+
+
+def write_npz(dest: str | os.PathLike, arrays: dict[str, np.ndarray]) -> None:
+    """Write :func:`npz_bytes` of ``arrays`` to ``dest`` atomically."""
+    data = npz_bytes(arrays)
+    with atomic_open(dest, "wb") as f:
+        f.write(data)
+
+
+def read_npz(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    with np.load(path, allow_pickle=False) as data:
+        return {key: data[key] for key in data.files}
+
+
+# -- extra layers: depth and robot mask -----------------------------------------------------
+
+
+def encode_layers(depth_m: list[np.ndarray] | None, mask: list[np.ndarray] | None) -> dict:
+    """Arrays for ``layers/<clip>.npz``: depth as 16-bit PNGs in millimetres, mask as bits.
+
+    ``depth_png`` is every frame's PNG, concatenated; frame i is
+    ``depth_png[depth_png_offsets[i]:depth_png_offsets[i + 1]]``. ``mask_bits`` is
+    ``np.packbits`` of the (N, H, W) boolean mask, row-major, with the shape in ``mask_shape``.
+    Use :func:`decode_layers` to read them back.
+    """
+    import cv2
+
+    out: dict[str, np.ndarray] = {}
+    if depth_m is not None:
+        chunks, offsets = [], [0]
+        for frame in depth_m:
+            mm = np.round(np.clip(np.nan_to_num(frame, nan=DEPTH_MAX_M, posinf=DEPTH_MAX_M),
+                                  0.0, DEPTH_MAX_M) / DEPTH_UNIT_M).astype(np.uint16)
+            ok, png = cv2.imencode(".png", mm, [cv2.IMWRITE_PNG_COMPRESSION, 6])
+            if not ok:
+                raise RuntimeError("OpenCV could not encode a depth frame as PNG")
+            chunks.append(png.ravel())
+            offsets.append(offsets[-1] + png.size)
+        out["depth_png"] = np.concatenate(chunks).astype(np.uint8)
+        out["depth_png_offsets"] = np.asarray(offsets, dtype=np.int64)
+        out["depth_unit_m"] = np.float64(DEPTH_UNIT_M)
+    if mask is not None:
+        stack = np.stack([np.asarray(m, dtype=bool) for m in mask])
+        out["mask_bits"] = np.packbits(stack.ravel())
+        out["mask_shape"] = np.asarray(stack.shape, dtype=np.int64)
+    return out
+
+
+def decode_layers(path: str | os.PathLike) -> dict[str, np.ndarray]:
+    """A layers npz as ``{"depth_m": (N, H, W) float32, "mask": (N, H, W) bool}`` (as present)."""
+    import cv2
+
+    data = read_npz(path)
+    out = {}
+    if "depth_png" in data:
+        png, offsets = data["depth_png"], data["depth_png_offsets"]
+        bounds = zip(offsets[:-1], offsets[1:], strict=True)
+        frames = [cv2.imdecode(png[a:b], cv2.IMREAD_UNCHANGED) for a, b in bounds]
+        out["depth_m"] = np.stack(frames).astype(np.float32) * np.float32(data["depth_unit_m"])
+    if "mask_bits" in data:
+        shape = tuple(int(s) for s in data["mask_shape"])
+        bits = np.unpackbits(data["mask_bits"], count=int(np.prod(shape)))
+        out["mask"] = bits.reshape(shape).astype(bool)
+    return out
+
+
+# -- metadata records, annotation lists, class index ----------------------------------------
+
+
+def record_line(record: dict) -> str:
+    return json.dumps(record, allow_nan=False) + "\n"
+
+
+def append_record(path: Path, record: dict) -> None:
+    """Append one finished clip's line to ``metadata.jsonl`` and make it durable."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a", encoding="utf-8", newline="\n") as f:
+        f.write(record_line(record))
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def read_records(path: Path) -> tuple[list[dict], int]:
+    """Records of a ``metadata.jsonl`` and how many lines were unreadable (a torn last line)."""
+    if not path.exists():
+        return [], 0
+    records, bad = [], 0
+    for line in path.read_text(encoding="utf-8").splitlines():
+        if not line.strip():
+            continue
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError:
+            bad += 1
+            continue
+        if isinstance(record, dict) and "clip_id" in record and "file_name" in record:
+            records.append(record)
+        else:
+            bad += 1
+    return records, bad
+
+
+def write_records(path: Path, records: Iterable[dict]) -> None:
+    """Rewrite ``metadata.jsonl`` atomically, one record per clip, sorted by clip id."""
+    unique = {r["clip_id"]: r for r in records}
+    write_text(path, "".join(record_line(unique[k]) for k in sorted(unique)))
+
+
+def annotation_lines(split: str, records: Iterable[dict]) -> str:
+    """``train/NN_CLASS/<clip>.mp4 <label_id>`` lines (mmaction2 / PyTorchVideo lists)."""
+    rows = sorted(records, key=lambda r: r["clip_id"])
+    return "".join(f"{split}/{r['file_name']} {r['label_id']}\n" for r in rows)
+
+
+def class_index_text(labels: list[str]) -> str:
+    """UCF101-style ``classInd.txt``: ``1 BATTERY_LOW`` ..., 1-based, in class order."""
+    return "".join(f"{i} {label}\n" for i, label in enumerate(labels, start=1))
+
+
+def read_class_index(path: Path) -> list[str]:
+    labels = []
+    for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+        index, _, label = line.partition(" ")
+        if index != str(number) or not label:
+            raise ValueError(f"{path}: line {number} is {line!r}, expected '{number} LABEL'")
+        labels.append(label)
+    return labels
+
+
+def class_folder(class_index: int, label: str, num_classes: int) -> str:
+    """``NN_CLASS`` with NN zero-padded so that sorted folder order is class order."""
+    width = max(2, len(str(num_classes)))
+    return f"{class_index:0{width}d}_{label}"
+
+
+# -- exclusive use of OUT -------------------------------------------------------------------
+
+
+class OutputLock:
+    """An exclusive ``flock`` on ``OUT/.generate.lock``: two runs never write one dataset.
+
+    The kernel drops the lock when the holder dies, so a killed run never blocks the next one.
+    """
+
+    def __init__(self, out_dir: Path):
+        self.path = out_dir / LOCK_FILE
+        self._fd: int | None = None
+
+    def __enter__(self) -> OutputLock:
+        import fcntl
+
+        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(self._fd, 64, 0).decode(errors="replace").strip() or "?"
+            os.close(self._fd)
+            self._fd = None
+            raise RuntimeError(
+                f"{self.path.parent}: another 'aqua-sim generate' (pid {holder}) is writing this "
+                "dataset; wait for it or choose another --out"
+            ) from None
+        os.ftruncate(self._fd, 0)
+        os.pwrite(self._fd, str(os.getpid()).encode(), 0)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._fd is not None:
+            os.close(self._fd)  # releases the flock; the file stays (removing it would race)
+            self._fd = None
+
+
+def encode_jpeg(rgb: np.ndarray, quality: int = 95) -> bytes:
+    import cv2
+
+    ok, buf = cv2.imencode(".jpg", rgb[..., ::-1], [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+    if not ok:
+        raise RuntimeError("OpenCV could not encode a frame as JPEG")
+    return buf.tobytes()
