@@ -127,8 +127,7 @@ class DepthController:
     def update(self, z_m: float, z_target_m: float, vz_m_s: float, dt_s: float) -> float:
         g = self.gains
         error = z_target_m - z_m
-        self.integral = float(
-            np.clip(self.integral + g.i_n_m_s * error * dt_s, -g.integral_limit_n, g.integral_limit_n)
-        )
+        integral = self.integral + g.i_n_m_s * error * dt_s
+        self.integral = float(np.clip(integral, -g.integral_limit_n, g.integral_limit_n))
         force = g.p_n_m * error + self.integral - g.d_n_s_m * vz_m_s
         return float(np.clip(force, -g.force_limit_n, g.force_limit_n))

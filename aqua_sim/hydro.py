@@ -43,7 +43,8 @@ class WaterParams:
     def current_at(self, t_s: float) -> np.ndarray:
         """Water velocity (m/s, world) at time ``t_s``: mean plus a slow sinusoid."""
         phase = np.sin(2.0 * np.pi * t_s / self.current_period_s)
-        return np.asarray(self.current_m_s, float) + phase * np.asarray(self.current_gust_m_s, float)
+        gust = np.asarray(self.current_gust_m_s, float)
+        return np.asarray(self.current_m_s, float) + phase * gust
 
 
 @dataclasses.dataclass(frozen=True)

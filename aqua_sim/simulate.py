@@ -157,20 +157,22 @@ def simulate_gesture(
     gesture: Gesture,
     *,
     rng: np.random.Generator | None = None,
-    water: hydro.WaterParams = hydro.WaterParams(),
+    water: hydro.WaterParams | None = None,
     fps: float = 30.0,
     vary: bool = True,
     start_pos_m=(0.0, 0.0, -2.0),
     start_yaw_rad: float = 0.0,
-    config: SimConfig = SimConfig(),
+    config: SimConfig | None = None,
     variation: Variation | None = None,
 ) -> Trajectory:
     """Flies one instance of ``gesture`` and samples it at ``fps``.
 
     With ``vary`` the instance's tempo, amplitude and start noise are drawn from ``rng``
     (required then); pass ``variation`` to fix them instead. The same inputs always give a
-    bit-identical trajectory.
+    bit-identical trajectory. ``water`` defaults to still fresh water at 1000 kg/m^3.
     """
+    water = hydro.WaterParams() if water is None else water
+    config = SimConfig() if config is None else config
     if variation is None:
         if vary:
             if rng is None:
@@ -186,9 +188,8 @@ def simulate_gesture(
     schedule = Schedule(segments, start_yaw_rad)
 
     sim = AquaPhysics(water, config, clocks)
-    start_quat = rotations.mul(
-        rotations.from_euler(0.0, 0.0, start_yaw_rad), rotations.from_euler(*variation.start_rpy_rad)
-    )
+    heading = rotations.from_euler(0.0, 0.0, start_yaw_rad)
+    start_quat = rotations.mul(heading, rotations.from_euler(*variation.start_rpy_rad))
     sim.reset(start_pos_m, start_quat, variation.start_lin_vel_m_s, variation.start_ang_vel_rad_s)
     d, s = sim.data, sim.state
     attitude = AttitudeController(
@@ -202,11 +203,14 @@ def simulate_gesture(
     p = config.flippers
 
     n_frames = max(1, round(schedule.duration_s * fps))
-    n_controls = max(n_frames * clocks.controls_per_frame, round(schedule.duration_s / clocks.control_dt_s))
+    n_controls = max(
+        n_frames * clocks.controls_per_frame, round(schedule.duration_s / clocks.control_dt_s)
+    )
     seg_end_tick = {
         min(round(t / clocks.control_dt_s), n_controls): i for i, t in enumerate(schedule.t_end_s)
     }
-    rec = {k: [] for k in ("t", "pos", "quat", "vel", "rate", "hips", "sp", "surge", "heave", "qpos")}
+    keys = ("t", "pos", "quat", "vel", "rate", "hips", "sp", "surge", "heave", "qpos")
+    rec: dict[str, list] = {k: [] for k in keys}
     records: list[SegmentRecord] = []
     accumulated = np.zeros(3)
     depth_target = None

@@ -73,7 +73,7 @@ class Allocator:
         forces = self._split(force_body_n[0], force_body_n[2], 0.0, 0.0, 0.0)
         # Largest k in [0, 1] with |attitude_i + k forces_i| <= limit for every flipper.
         k = 1.0
-        for a, f in zip(attitude, forces):
+        for a, f in zip(attitude, forces, strict=True):
             ff = f @ f
             if ff < 1e-12:
                 continue
@@ -102,7 +102,9 @@ class FlipperBank:
         self.offset_rad = np.zeros(n)  # continuous (unwrapped) hinge offsets
         self.thrust_n = np.zeros(n)  # magnitude being produced
 
-    def step(self, thrust_cmd: np.ndarray, t_s: float, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    def step(
+        self, thrust_cmd: np.ndarray, t_s: float, dt_s: float
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Advances the flippers by ``dt_s`` towards the commanded thrust vectors (6, 2).
 
         Returns (thrust vectors actually produced (6, 2), hinge angle targets (6,) rad).
