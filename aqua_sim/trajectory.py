@@ -12,6 +12,8 @@ import dataclasses
 
 import numpy as np
 
+from aqua_sim import rotations
+
 
 @dataclasses.dataclass(frozen=True)
 class SegmentRecord:
@@ -23,6 +25,11 @@ class SegmentRecord:
     achieved_quat: np.ndarray  # (4,) body attitude at the control tick nearest t_end_s
     commanded_rotation_rad: np.ndarray  # (3,) roll, pitch, yaw increments of the segment
     accumulated_rotation_rad: np.ndarray  # (3,) achieved rotation about roll, pitch, yaw axes
+
+    @property
+    def orientation_error_rad(self) -> float:
+        """Geodesic angle between the achieved and the asked-for attitude."""
+        return rotations.angle_between(self.target_quat, self.achieved_quat)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -1,0 +1,100 @@
+"""``aqua-sim simulate``: fly gestures without rendering; report how well they hit their angles."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "simulate",
+        help="fly gestures in the simulator (no rendering) and report angle and timing errors",
+        description=(
+            "Flies each gesture and prints, per gesture, the worst geodesic orientation error at "
+            "a segment end, the duration against the paper's measured average, the accumulated "
+            "rotation of multi-turn segments and the displacement. Exit code 1 if any gesture "
+            "misses its angles by more than --tolerance-deg."
+        ),
+    )
+    p.add_argument("gestures", nargs="*", metavar="MESSAGE",
+                   help="gesture ids (file stems in gestures/); default: all")
+    p.add_argument("--seed", type=int, default=None,
+                   help="draw a varied instance from this seed (default: the nominal config)")
+    p.add_argument("--fps", type=float, default=30.0, help="trajectory sample rate (default 30)")
+    p.add_argument("--tolerance-deg", type=float, default=5.0,
+                   help="orientation error allowed at a segment end (default 5)")
+    p.add_argument("--save", metavar="FILE.npz", default=None,
+                   help="save the trajectory of a single gesture as .npz")
+    p.add_argument("--json", action="store_true", help="print one JSON line per gesture")
+    p.set_defaults(handler=run)
+
+
+def gesture_summary(gesture, traj) -> dict:
+    """Worst segment-end error, duration error and multi-turn accumulation of one flight."""
+    import numpy as np
+
+    errors = [math.degrees(r.orientation_error_rad) for r in traj.segments]
+    spins = []
+    for r in traj.segments:
+        for axis, (cmd, acc) in enumerate(
+            zip(r.commanded_rotation_rad, r.accumulated_rotation_rad, strict=True)
+        ):
+            if abs(cmd) >= 2 * math.pi - 1e-9:
+                spins.append({
+                    "segment": r.index,
+                    "axis": ("roll", "pitch", "yaw")[axis],
+                    "commanded_deg": math.degrees(cmd),
+                    "achieved_deg": math.degrees(acc),
+                })
+    paper = gesture.paper_duration_s
+    return {
+        "gesture": gesture.id,
+        "worst_error_deg": max(errors),
+        "worst_segment": int(np.argmax(errors)),
+        "duration_s": traj.duration_s,
+        "paper_duration_s": paper,
+        "duration_error_pct": None if paper is None else 100.0 * (traj.duration_s - paper) / paper,
+        "spins": spins,
+        "displacement_m": (traj.pos_m[-1] - traj.pos_m[0]).tolist(),
+        "finite": bool(np.isfinite(traj.qpos).all()),
+    }
+
+
+def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from aqua_sim.gestures import load_gestures, resolve_gestures
+    from aqua_sim.simulate import simulate_gesture
+
+    try:
+        chosen = resolve_gestures(args.gestures, load_gestures())
+    except KeyError as exc:
+        print(f"aqua-sim simulate: {exc.args[0]}", file=sys.stderr)
+        return 2
+    if args.save and len(chosen) != 1:
+        print("aqua-sim simulate: --save needs exactly one gesture", file=sys.stderr)
+        return 2
+    failed = False
+    if not args.json:
+        print(f"{'gesture':22s} {'worst err':>9s} {'duration':>8s} {'paper':>6s} {'d.err':>6s}"
+              f"  spins (commanded -> achieved)")
+    for gesture in chosen:
+        rng = None if args.seed is None else np.random.default_rng(args.seed)
+        traj = simulate_gesture(gesture, rng=rng, vary=args.seed is not None, fps=args.fps)
+        summary = gesture_summary(gesture, traj)
+        failed |= summary["worst_error_deg"] > args.tolerance_deg or not summary["finite"]
+        if args.json:
+            print(json.dumps(summary))
+        else:
+            spins = ", ".join(f"{s['axis']} {s['commanded_deg']:.0f} -> {s['achieved_deg']:.1f}"
+                              for s in summary["spins"])
+            paper = summary["paper_duration_s"] or float("nan")
+            d_err = summary["duration_error_pct"] or 0.0
+            print(f"{gesture.id:22s} {summary['worst_error_deg']:7.2f} deg {traj.duration_s:7.2f}s "
+                  f"{paper:6.2f} {d_err:+5.1f}%  {spins}")
+        if args.save:
+            np.savez_compressed(args.save, **traj.ground_truth(), qpos=traj.qpos)
+    return 1 if failed else 0
