@@ -1,0 +1,206 @@
+"""One clip, top to bottom: seeds, simulate, render, encode, ground truth; and the worker state.
+
+:func:`render_clip` is the whole recipe for a clip and is what ``preview`` runs too, so a
+preview is exactly the dataset's clip. :class:`ClipHandler` lives in a worker process and keeps
+one renderer, for the condition it is working on (renderers are made per condition because fog
+and other visual settings are read when a renderer is made; never in the parent process).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from aqua_sim import dataset_files as files
+from aqua_sim import video
+from aqua_sim.dataset_plan import ClipJob, clip_generators, jsonable
+
+STAGES = ("simulation", "rendering", "image_formation", "encoding", "writing")
+
+
+@dataclasses.dataclass(frozen=True)
+class ClipOutput:
+    """What rendering one clip gave, for its record and the run's timing."""
+
+    frames: int
+    full_frames: int  # before max_duration_s truncation
+    variation: dict
+    sim_warnings: int
+    timings_s: dict
+
+
+def truncate(traj, max_frames: int):
+    """The first ``max_frames`` frames of a trajectory (a cut gesture; for quick test clips)."""
+    if traj.num_frames <= max_frames:
+        return traj
+    arrays = {f.name: getattr(traj, f.name)[:max_frames] for f in dataclasses.fields(traj)
+              if isinstance(getattr(traj, f.name), np.ndarray)}
+    t_last = float(traj.t_s[max_frames - 1])
+    segments = tuple(s for s in traj.segments if s.t_end_s <= t_last + 1e-9)
+    return dataclasses.replace(traj, **arrays, segments=segments)
+
+
+def make_renderer(condition, *, width: int, height: int, layers: Sequence[str], seed: int):
+    """The condition's renderer; its scene (objects, textures) comes from the scene seed only."""
+    from aqua_sim.render import ClipRenderer  # imports MuJoCo with the GL back end chosen
+
+    scene_rng = np.random.default_rng(np.random.SeedSequence(seed))
+    return ClipRenderer(condition, width=width, height=height, scene_rng=scene_rng,
+                        layers=frozenset(layers))
+
+
+def render_clip(job: ClipJob, gesture, condition, renderer, *, fps: float, video_path: Path,
+                ground_truth_path: Path, layers_path: Path | None = None,
+                max_duration_s: float | None = None) -> ClipOutput:
+    """Simulate, render and write one clip; its files appear only once each is complete."""
+    from aqua_sim.simulate import simulate_gesture
+
+    timings = dict.fromkeys(STAGES, 0.0)
+    # 1. Randomness: two streams from the clip's seed alone.
+    sim_rng, render_rng = clip_generators(job.seed)
+
+    # 2. Simulate the gesture in this condition's water.
+    t0 = time.perf_counter()
+    traj = simulate_gesture(gesture, rng=sim_rng, water=condition.water, fps=fps, vary=True,
+                            start_pos_m=(0.0, 0.0, -float(condition.start_depth_m)))
+    full_frames = traj.num_frames
+    if max_duration_s is not None:
+        traj = truncate(traj, max(1, math.floor(max_duration_s * fps + 1e-9)))
+    timings["simulation"] = time.perf_counter() - t0
+
+    # 3. Render every frame and encode it; keep camera, box and the extra layers.
+    camera_pos, camera_quat, boxes, depth, mask = [], [], [], [], []
+    stage_before = _renderer_stage_times(renderer)
+    t_render = time.perf_counter()
+    with video.VideoWriter(video_path, width=renderer.width, height=renderer.height,
+                           fps=fps) as writer:
+        for frame in renderer.render_clip(traj, rng=render_rng):
+            t_enc = time.perf_counter()
+            writer.write(frame.rgb)
+            timings["encoding"] += time.perf_counter() - t_enc
+            camera_pos.append(frame.camera_pos_m)
+            camera_quat.append(frame.camera_quat)
+            boxes.append(np.full(4, np.nan) if frame.bbox_xyxy is None else frame.bbox_xyxy)
+            if layers_path is not None:
+                depth.append(frame.depth_m)
+                mask.append(frame.mask)
+        if writer.num_frames != traj.num_frames:
+            raise RuntimeError(f"renderer gave {writer.num_frames} frames for a trajectory of "
+                               f"{traj.num_frames}")
+        t_write = time.perf_counter()
+        # 4. Ground truth and layers, complete before the video gets its name.
+        truth = {key: np.asarray(value) for key, value in traj.ground_truth().items()}
+        truth.update(camera_pos=np.asarray(camera_pos, float),
+                     camera_quat=np.asarray(camera_quat, float),
+                     bbox_xyxy=np.asarray(boxes, float))
+        files.write_npz(ground_truth_path, truth)
+        if layers_path is not None:
+            files.write_npz(layers_path, files.encode_layers(
+                depth if depth and depth[0] is not None else None,
+                mask if mask and mask[0] is not None else None))
+        timings["writing"] += time.perf_counter() - t_write
+    rendered = time.perf_counter() - t_render - timings["encoding"] - timings["writing"]
+    stage_after = _renderer_stage_times(renderer)
+    formation = stage_after.get("image_formation", 0.0) - stage_before.get("image_formation", 0.0)
+    timings["image_formation"] = formation
+    timings["rendering"] = max(0.0, rendered - formation)
+    return ClipOutput(frames=writer.num_frames, full_frames=full_frames,
+                      variation=jsonable(traj.info.get("variation", {})),
+                      sim_warnings=int(traj.info.get("warnings", 0)), timings_s=timings)
+
+
+def _renderer_stage_times(renderer) -> dict:
+    """Cumulative per-stage seconds if the renderer keeps them (``stage_times_s``), else {}."""
+    return dict(getattr(renderer, "stage_times_s", {}) or {})
+
+
+@dataclasses.dataclass(frozen=True)
+class ClipSettings:
+    """What every clip of a run shares; sent once to each worker."""
+
+    out_dir: str
+    width: int
+    height: int
+    fps: float
+    layers: tuple[str, ...]
+    max_duration_s: float | None
+
+
+def paths_for(out_dir: Path, job: ClipJob, layers: bool) -> tuple[Path, Path, Path | None]:
+    """Video, ground truth and (with layers) layers file of a clip."""
+    return (out_dir / job.split / job.file_name,
+            out_dir / "ground_truth" / f"{job.clip_id}.npz",
+            out_dir / "layers" / f"{job.clip_id}.npz" if layers else None)
+
+
+def clip_record(job: ClipJob, condition, output: ClipOutput, settings: ClipSettings,
+                master_seed: int) -> dict:
+    """The clip's ``metadata.jsonl`` line (paths relative to the split folder)."""
+    record = {
+        "file_name": job.file_name,
+        "clip_id": job.clip_id,
+        "label": job.label,
+        "label_id": job.label_id,
+        "message": job.gesture_id,
+        "condition": job.condition_id,
+        "family": condition.family,
+        "split": job.split,
+        "instance": job.instance,
+        "seed": job.seed,
+        "scene_seed": job.scene_seed,
+        "master_seed": master_seed,
+        "variation": output.variation,
+        "fps": settings.fps,
+        "frames": output.frames,
+        "duration_s": round(output.frames / settings.fps, 6),
+        "width": settings.width,
+        "height": settings.height,
+        "truncated": output.frames < output.full_frames,
+        "ground_truth": f"../ground_truth/{job.clip_id}.npz",
+        "sim_warnings": output.sim_warnings,
+    }
+    if settings.layers:
+        record["layers"] = f"../layers/{job.clip_id}.npz"
+    return record
+
+
+class ClipHandler:
+    """Lives in a worker: keeps one renderer, for the condition it is working on."""
+
+    def __init__(self, settings: ClipSettings):
+        self.settings = settings
+        self.renderer = None
+        self.renderer_condition: str | None = None
+
+    def __call__(self, payload) -> dict:
+        job, gesture, condition, master_seed = payload
+        s = self.settings
+        t0 = time.perf_counter()
+        if self.renderer_condition != condition.id:
+            self.close()
+            self.renderer = make_renderer(condition, width=s.width, height=s.height,
+                                          layers=s.layers, seed=job.scene_seed)
+            self.renderer_condition = condition.id
+        setup_s = time.perf_counter() - t0
+        video_path, truth_path, layers_path = paths_for(Path(s.out_dir), job, bool(s.layers))
+        video_path.parent.mkdir(parents=True, exist_ok=True)
+        truth_path.parent.mkdir(parents=True, exist_ok=True)
+        if layers_path is not None:
+            layers_path.parent.mkdir(parents=True, exist_ok=True)
+        output = render_clip(job, gesture, condition, self.renderer, fps=s.fps,
+                             video_path=video_path, ground_truth_path=truth_path,
+                             layers_path=layers_path, max_duration_s=s.max_duration_s)
+        timings = dict(output.timings_s, setup=setup_s)
+        return {"record": clip_record(job, condition, output, s, master_seed),
+                "frames": output.frames, "timings_s": timings}
+
+    def close(self) -> None:
+        if self.renderer is not None:
+            self.renderer.close()
+        self.renderer, self.renderer_condition = None, None
+
