@@ -8,10 +8,10 @@ from __future__ import annotations
 import argparse
 import sys
 
-from aqua_sim import __version__, sim_cli
+from aqua_sim import __version__, dataset_cli, sim_cli
 
 # Modules that add subcommands; each has ``register(subparsers)``.
-_COMMAND_MODULES = (sim_cli,)
+_COMMAND_MODULES = (sim_cli, dataset_cli)
 
 
 def build_parser() -> argparse.ArgumentParser:

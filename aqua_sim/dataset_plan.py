@@ -13,6 +13,7 @@ import dataclasses
 import hashlib
 import json
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -185,6 +186,14 @@ def _gesture_digest(gesture) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+def _condition_config(condition) -> dict:
+    """A condition's resolved config, without the machine's path to its file."""
+    out = jsonable(condition.to_dict())
+    if isinstance(out.get("source"), str) and out["source"] != "sampled":
+        out["source"] = Path(out["source"]).name
+    return out
+
+
 def _package_version(name: str) -> str:
     from importlib.metadata import PackageNotFoundError, version
 
@@ -203,7 +212,7 @@ def resolved_config(gestures, conditions, *, seed, instances, random_conditions,
                       "av": _package_version("av"), "numpy": _package_version("numpy")},
         "seed": seed,
         "messages": {g.id: _gesture_digest(g) for g in gestures},
-        "conditions": {c.id: jsonable(c.to_dict()) for c in conditions},
+        "conditions": {c.id: _condition_config(c) for c in conditions},
         "random_conditions": random_conditions,
         "instances": instances,
         "width": size[0],

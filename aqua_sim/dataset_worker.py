@@ -67,7 +67,7 @@ def render_clip(job: ClipJob, gesture, condition, renderer, *, fps: float, video
     # 2. Simulate the gesture in this condition's water.
     t0 = time.perf_counter()
     traj = simulate_gesture(gesture, rng=sim_rng, water=condition.water, fps=fps, vary=True,
-                            start_pos_m=(0.0, 0.0, -float(condition.start_depth_m)))
+                            start_pos_m=condition.start_pos_m)
     full_frames = traj.num_frames
     if max_duration_s is not None:
         traj = truncate(traj, max(1, math.floor(max_duration_s * fps + 1e-9)))

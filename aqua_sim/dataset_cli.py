@@ -1,0 +1,266 @@
+"""``aqua-sim generate | list | preview | validate | export-frames``: the dataset's commands.
+
+Arguments are checked here (types, ranges) and again by the library (names of messages and
+conditions, the output folder); every refusal names the flag and the valid choices.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import signal
+import sys
+
+_GENERATE_EPILOG = """\
+The dataset is resumable: rerun the same command after an interruption (Ctrl-C, a crash, a
+kill) and it skips the finished clips and makes the rest; the result is byte for byte the
+dataset of an uninterrupted run. An OUT made with different settings is refused unless
+--overwrite. Exit code 0 when every clip was made, 1 when some failed (they are listed), 2 for
+bad arguments, 130 when interrupted.
+
+other commands: aqua-sim list | preview MESSAGE | validate OUT | export-frames OUT DEST
+"""
+
+
+def _csv(text: str) -> list[str]:
+    items = [t.strip() for t in text.split(",") if t.strip()]
+    if not items:
+        raise argparse.ArgumentTypeError("expected a comma-separated list of names")
+    return items
+
+
+def _size(text: str) -> tuple[int, int]:
+    from aqua_sim.dataset_plan import DatasetError, check_size
+
+    parts = text.lower().replace("*", "x").split("x")
+    try:
+        width, height = (int(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected WIDTHxHEIGHT, e.g. 320x256") from None
+    try:
+        return check_size((width, height))
+    except DatasetError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _fps(text: str) -> float:
+    from aqua_sim.video import MAX_FPS
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and 0.0 < value <= MAX_FPS):
+        raise argparse.ArgumentTypeError(f"{text}: frames per second must be in (0, {MAX_FPS:g}]")
+    return value
+
+
+def _int_in(lo: int, hi: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{value} must be from {lo} to {hi}")
+        return value
+
+    return parse
+
+
+def _layers(text: str) -> list[str]:
+    from aqua_sim.dataset_plan import LAYERS
+
+    items = _csv(text)
+    unknown = [i for i in items if i not in LAYERS]
+    if unknown:
+        raise argparse.ArgumentTypeError(
+            f"unknown layer(s) {', '.join(unknown)}; valid: {', '.join(LAYERS)}")
+    return items
+
+
+def _cores() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def add_generate_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", default="data", metavar="OUT",
+                   help="dataset folder (default: ./data)")
+    p.add_argument("--gestures", type=_csv, action="extend", metavar="IDS",
+                   help="comma-separated message ids, e.g. battery_low,u_turn (default: all "
+                        "messages in gestures/; see 'aqua-sim list')")
+    p.add_argument("--conditions", type=_csv, action="extend", metavar="IDS",
+                   help="comma-separated condition ids (default: all conditions in "
+                        "environments/; see 'aqua-sim list')")
+    p.add_argument("--random-conditions", type=_int_in(0, 1000), default=0, metavar="N",
+                   help="also sample N random conditions from the families' distributions "
+                        "(every fifth is a test condition; default 0)")
+    p.add_argument("--instances", type=_int_in(1, 1000), default=1, metavar="K",
+                   help="varied instances per (message, condition) (default 1)")
+    p.add_argument("--seed", type=_int_in(0, 2**63 - 1), default=0,
+                   help="master seed; every clip's seed derives from it and the clip's identity "
+                        "(default 0)")
+    p.add_argument("--workers", type=_int_in(0, 512), default=0, metavar="N",
+                   help=f"worker processes; 0 = one per core (default, {_cores()} here)")
+    p.add_argument("--size", type=_size, default=(320, 256), metavar="WxH",
+                   help="frame size in pixels, even sides (default 320x256)")
+    p.add_argument("--fps", type=_fps, default=30.0, help="frames per second (default 30)")
+    p.add_argument("--layers", type=_layers, action="extend", metavar="LIST",
+                   help="extra per-clip layers in layers/<clip>.npz: depth (16-bit PNG, mm), "
+                        "mask (robot segmentation, packed bits)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="delete a dataset in OUT made with other settings and start again")
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "generate", help="render the labelled gesture dataset (default: every message in every "
+                         "condition, into ./data)",
+        description="Render every (message, condition, instance) as an H.264 MP4 with its "
+                    "metadata, annotation lists and ground truth, in parallel worker processes.",
+        epilog=_GENERATE_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_generate_arguments(p)
+    p.set_defaults(handler=run_generate)
+
+    p = sub.add_parser("list", help="list the messages and the water conditions")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.set_defaults(handler=run_list)
+
+    p = sub.add_parser("preview", help="render one clip and a contact sheet of its frames",
+                       description="Render one clip exactly as 'generate' would with the same "
+                                   "seed, plus a PNG contact sheet of 12 of its frames.")
+    p.add_argument("message", metavar="MESSAGE", help="message id, e.g. battery_low")
+    p.add_argument("--condition", metavar="ID", help="condition id (default: the first one)")
+    p.add_argument("--out", default="preview", help="output folder (default: ./preview)")
+    p.add_argument("--seed", type=_int_in(0, 2**63 - 1), default=0, help="master seed (default 0)")
+    p.add_argument("--instance", type=_int_in(0, 999), default=0, help="instance (default 0)")
+    p.add_argument("--size", type=_size, default=(320, 256), metavar="WxH",
+                   help="frame size (default 320x256)")
+    p.add_argument("--fps", type=_fps, default=30.0, help="frames per second (default 30)")
+    p.set_defaults(handler=run_preview)
+
+    p = sub.add_parser("validate", help="check that every file of a dataset decodes and agrees "
+                                        "with the metadata")
+    p.add_argument("out", metavar="OUT", help="dataset folder")
+    p.add_argument("--quick", action="store_true",
+                   help="count packets instead of decoding every frame")
+    p.set_defaults(handler=run_validate)
+
+    p = sub.add_parser("export-frames",
+                       help="export to the frame folders of the RRCommNet / Late-Temporal-BERT "
+                            "trainers",
+                       description="Write DEST/rrcomm_frames/<clip>/img_00001.jpg ... and the "
+                                   "split files DEST/settings/rrcomm/{train,val}_split1.txt "
+                                   "(also *_rgb_split1.txt) of '<clip_dir> <num_frames> <label>'"
+                                   " lines; test clips go to the val lists. Resumable.")
+    p.add_argument("out", metavar="OUT", help="dataset folder")
+    p.add_argument("dest", metavar="DEST", help="export folder")
+    p.add_argument("--quality", type=_int_in(1, 100), default=95, help="JPEG quality (95)")
+    p.set_defaults(handler=run_export)
+
+
+def _error(command: str, message: str) -> int:
+    print(f"aqua-sim {command}: error: {message}", file=sys.stderr)
+    return 2
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def run_generate(args: argparse.Namespace) -> int:
+    from aqua_sim.config import ConfigError
+    from aqua_sim.dataset import DatasetError, generate_dataset
+
+    signal.signal(signal.SIGTERM, _raise_interrupt)  # `kill` stops as cleanly as Ctrl-C
+    try:
+        report = generate_dataset(
+            args.out, gestures=args.gestures, conditions=args.conditions,
+            random_conditions=args.random_conditions, instances=args.instances, seed=args.seed,
+            workers=args.workers or None, size=args.size, fps=args.fps,
+            layers=args.layers or (), overwrite=args.overwrite)
+    except (DatasetError, ConfigError) as exc:
+        return _error("generate", str(exc))
+    except KeyboardInterrupt:
+        print("interrupted: finished clips are kept; rerun the same command to resume",
+              file=sys.stderr)
+        return 130
+    print(report.summary())
+    return 0 if report.ok else 1
+
+
+def run_list(args: argparse.Namespace) -> int:
+    import json
+
+    from aqua_sim.conditions import load_conditions
+    from aqua_sim.config import ConfigError
+    from aqua_sim.gestures import load_gestures
+
+    try:
+        gestures, conditions = load_gestures(), load_conditions()
+    except ConfigError as exc:
+        return _error("list", str(exc))
+    if args.json:
+        print(json.dumps({
+            "messages": [{"id": g.id, "index": g.index, "label": g.label, "type": g.type,
+                          "description": g.description} for g in gestures.values()],
+            "conditions": [{"id": c.id, "family": c.family, "split": c.split,
+                            "description": c.description} for c in conditions.values()],
+        }, indent=2))
+        return 0
+    print(f"messages ({len(gestures)}; ids for --gestures):")
+    for g in gestures.values():
+        print(f"  {g.index:2d}  {g.id:22s} {g.label:22s} {g.type:4s} {g.description}")
+    print(f"\nconditions ({len(conditions)}; ids for --conditions):")
+    for c in conditions.values():
+        print(f"  {c.id:22s} {c.family:6s} {c.split:5s} {c.description}")
+    return 0
+
+
+def run_preview(args: argparse.Namespace) -> int:
+    from aqua_sim.config import ConfigError
+    from aqua_sim.dataset_plan import DatasetError
+    from aqua_sim.dataset_tools import preview_clip
+
+    try:
+        paths = preview_clip(args.message, condition=args.condition, out_dir=args.out,
+                             seed=args.seed, instance=args.instance, size=args.size,
+                             fps=args.fps)
+    except (DatasetError, ConfigError) as exc:
+        return _error("preview", str(exc))
+    for kind, path in paths.items():
+        print(f"{kind:13s} {path}")
+    return 0
+
+
+def run_validate(args: argparse.Namespace) -> int:
+    from aqua_sim.dataset_plan import DatasetError
+    from aqua_sim.dataset_tools import validate_dataset
+
+    try:
+        report = validate_dataset(args.out, decode=not args.quick)
+    except DatasetError as exc:
+        return _error("validate", str(exc))
+    for line in report.warnings:
+        print(f"warning: {line}")
+    for line in report.problems:
+        print(f"problem: {line}")
+    verdict = "OK" if report.ok else f"{len(report.problems)} problem(s)"
+    print(f"{verdict}: {report.clips} clips, {report.frames} frames checked in {args.out}")
+    return 0 if report.ok else 1
+
+
+def run_export(args: argparse.Namespace) -> int:
+    from aqua_sim.dataset_plan import DatasetError
+    from aqua_sim.dataset_tools import export_frames
+
+    try:
+        count = export_frames(args.out, args.dest, quality=args.quality)
+    except DatasetError as exc:
+        return _error("export-frames", str(exc))
+    print(f"exported {count} clip(s) to {args.dest} (others were already there)")
+    return 0

@@ -1,0 +1,285 @@
+"""Tools on a finished dataset: validate it, export it to frame folders, preview one clip.
+
+``validate`` decodes every video and checks it against the metadata, the annotation lists, the
+class index and the ground truth. ``export_frames`` writes the frame-folder layout of the
+original RRCommNet and Late-Temporal-BERT trainers (``<clip>/img_00001.jpg`` and split files
+of ``<clip_dir> <num_frames> <label>``). ``preview`` renders one clip exactly as the dataset
+would and lays its frames out on a contact sheet.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from aqua_sim import dataset_files as files
+from aqua_sim import video
+from aqua_sim.dataset_plan import DatasetError
+
+_TRUTH_KEYS = ("t", "pos", "quat", "body_rates", "flipper_angles", "setpoint_quat",
+               "camera_pos", "camera_quat", "bbox_xyxy")
+
+
+# -- validate -----------------------------------------------------------------------------
+
+
+@dataclasses.dataclass
+class ValidationReport:
+    out_dir: Path
+    clips: int = 0
+    frames: int = 0
+    problems: list[str] = dataclasses.field(default_factory=list)
+    warnings: list[str] = dataclasses.field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+
+def _load_description(out_dir: Path) -> dict:
+    path = out_dir / files.DATASET_JSON
+    if not out_dir.is_dir():
+        raise DatasetError(f"{out_dir}: no such folder")
+    if not path.is_file():
+        raise DatasetError(f"{out_dir}: no {files.DATASET_JSON}; not an aqua-sim dataset")
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise DatasetError(f"{path}: not valid JSON ({exc})") from None
+
+
+def validate_dataset(out_dir: str | os.PathLike, *, decode: bool = True) -> ValidationReport:
+    """Check every file of a dataset; ``decode`` decodes every frame of every video."""
+    out_dir = Path(out_dir)
+    description = _load_description(out_dir)
+    report = ValidationReport(out_dir)
+    problem = report.problems.append
+    labels = [c["label"] for c in description["classes"]]
+    try:
+        if files.read_class_index(out_dir / files.CLASS_IND) != labels:
+            problem(f"{files.CLASS_IND} does not list the classes of {files.DATASET_JSON}")
+    except (OSError, ValueError) as exc:
+        problem(f"{files.CLASS_IND}: {exc}")
+    width, height, fps = description["width"], description["height"], description["fps"]
+    layers = description.get("layers", [])
+    for split, info in description["splits"].items():
+        if info["clips"] == 0:
+            continue
+        meta = out_dir / split / files.METADATA
+        records, bad = files.read_records(meta)
+        if not meta.is_file():
+            problem(f"{split}/{files.METADATA} is missing")
+        if bad:
+            problem(f"{split}/{files.METADATA}: {bad} unreadable line(s)")
+        if len(records) != info["clips"]:
+            problem(f"{split}: {len(records)} of {info['clips']} clips in {files.METADATA} "
+                    "(incomplete run? rerun the same generate command)")
+        listed = set()
+        for record in records:
+            listed.add(record["file_name"])
+            _check_clip(out_dir, split, record, labels, (width, height, fps), layers, decode,
+                        report)
+        annotations = out_dir / "annotations" / f"{split}.txt"
+        expected = files.annotation_lines(split, records)
+        if not annotations.is_file():
+            problem(f"annotations/{split}.txt is missing")
+        elif annotations.read_text(encoding="utf-8") != expected:
+            problem(f"annotations/{split}.txt does not match {split}/{files.METADATA}")
+        for mp4 in sorted((out_dir / split).glob("*/*.mp4")):
+            name = mp4.relative_to(out_dir / split).as_posix()
+            if name not in listed:
+                problem(f"{split}/{name} is not in {files.METADATA} (left by an interrupted run?)")
+    leftovers = [p for p in out_dir.rglob(".*.tmp")]
+    if leftovers:
+        report.warnings.append(f"{len(leftovers)} temporary file(s) from an interrupted run "
+                               "(the next generate run removes them)")
+    return report
+
+
+def _check_clip(out_dir, split, record, labels, geometry, layers, decode, report) -> None:
+    problem = report.problems.append
+    width, height, fps = geometry
+    name = f"{split}/{record['file_name']}"
+    label_id, label = record.get("label_id"), record.get("label")
+    if not isinstance(label_id, int) or not 0 <= label_id < len(labels) \
+            or labels[label_id] != label:
+        problem(f"{name}: label {label!r} / label_id {label_id!r} disagree with classInd.txt")
+    else:
+        folder = files.class_folder(label_id + 1, label, len(labels))
+        if not record["file_name"].startswith(folder + "/"):
+            problem(f"{name}: not in the class folder {folder}")
+    if record.get("split") != split:
+        problem(f"{name}: metadata says split {record.get('split')!r}")
+    path = out_dir / split / record["file_name"]
+    if not path.is_file():
+        problem(f"{name}: missing")
+        return
+    report.clips += 1
+    try:
+        info = video.probe(path)
+        count = video.count_frames(path, decode=decode)
+    except Exception as exc:  # noqa: BLE001 - any decoder error is a problem with this file
+        problem(f"{name}: does not decode ({type(exc).__name__}: {exc})")
+        return
+    report.frames += count
+    if count != record.get("frames"):
+        problem(f"{name}: {count} frames decoded, metadata says {record.get('frames')}")
+    if (info["width"], info["height"]) != (width, height):
+        problem(f"{name}: {info['width']}x{info['height']}, dataset is {width}x{height}")
+    if info["codec"] != "h264" or info["pix_fmt"] != video.PIX_FMT:
+        problem(f"{name}: {info['codec']} {info['pix_fmt']}, expected h264 {video.PIX_FMT}")
+    if info["fps"] is None or abs(info["fps"] - fps) > 1e-3:
+        problem(f"{name}: {info['fps']} frames/s, dataset is {fps}")
+    truth = out_dir / "ground_truth" / f"{record['clip_id']}.npz"
+    try:
+        arrays = files.read_npz(truth)
+        for key in _TRUTH_KEYS:
+            if key not in arrays:
+                problem(f"ground_truth/{truth.name}: no {key!r}")
+            elif len(arrays[key]) != record.get("frames"):
+                problem(f"ground_truth/{truth.name}: {key} has {len(arrays[key])} rows, "
+                        f"clip has {record.get('frames')} frames")
+        if "t" in arrays and np.any(np.diff(arrays["t"]) <= 0):
+            problem(f"ground_truth/{truth.name}: t is not increasing")
+    except Exception as exc:  # noqa: BLE001
+        problem(f"ground_truth/{truth.name}: cannot be read ({type(exc).__name__}: {exc})")
+    if layers:
+        layer_path = out_dir / "layers" / f"{record['clip_id']}.npz"
+        try:
+            decoded = files.decode_layers(layer_path)
+            for key in ("depth_m" if "depth" in layers else None,
+                        "mask" if "mask" in layers else None):
+                if key is None:
+                    continue
+                shape = decoded[key].shape if key in decoded else None
+                if shape != (record.get("frames"), height, width):
+                    problem(f"layers/{layer_path.name}: {key} shape {shape}")
+        except Exception as exc:  # noqa: BLE001
+            problem(f"layers/{layer_path.name}: cannot be read ({type(exc).__name__}: {exc})")
+
+
+# -- export to frame folders ----------------------------------------------------------------
+
+FRAME_PATTERN = "img_{:05d}.jpg"  # 1-based, as the trainers' "img_%05d.jpg"
+SPLIT_FILES = {"train": ("train_split1.txt", "train_rgb_split1.txt"),
+               "test": ("val_split1.txt", "val_rgb_split1.txt")}
+
+
+def export_frames(out_dir: str | os.PathLike, dest: str | os.PathLike, *,
+                  quality: int = 95) -> int:
+    """Write ``dest/rrcomm_frames/<clip>/img_00001.jpg`` ... and ``dest/settings/rrcomm/``.
+
+    The split files hold ``<clip_dir> <num_frames> <label_id>`` lines; ``train_split1.txt``
+    and ``val_split1.txt`` (the test split) are the names RRCommNet's trainer reads,
+    ``*_rgb_split1.txt`` the same lists under Late-Temporal-BERT's names. A clip folder appears
+    only once all its frames are written, so the export resumes after an interruption.
+    Returns the number of clips exported now.
+    """
+    out_dir, dest = Path(out_dir), Path(dest)
+    description = _load_description(out_dir)
+    if not 1 <= int(quality) <= 100:
+        raise DatasetError(f"JPEG quality {quality} must be from 1 to 100")
+    frames_dir = dest / "rrcomm_frames"
+    frames_dir.mkdir(parents=True, exist_ok=True)
+    for stale in frames_dir.glob(".*.tmp"):
+        shutil.rmtree(stale, ignore_errors=True)
+    exported = 0
+    for split, info in description["splits"].items():
+        if info["clips"] == 0:
+            continue
+        records, _ = files.read_records(out_dir / split / files.METADATA)
+        lines = []
+        for record in sorted(records, key=lambda r: r["clip_id"]):
+            clip_dir = frames_dir / record["clip_id"]
+            if not clip_dir.is_dir():
+                tmp = frames_dir / f".{record['clip_id']}.{os.getpid()}.tmp"
+                tmp.mkdir()
+                count = 0
+                for count, rgb in enumerate(video.iter_frames(out_dir / split /
+                                                              record["file_name"]), start=1):
+                    (tmp / FRAME_PATTERN.format(count)).write_bytes(files.encode_jpeg(rgb, quality))
+                if count != record["frames"]:
+                    shutil.rmtree(tmp)
+                    raise DatasetError(f"{split}/{record['file_name']}: decoded {count} frames, "
+                                       f"metadata says {record['frames']}; run validate")
+                os.replace(tmp, clip_dir)
+                exported += 1
+            lines.append(f"{record['clip_id']} {record['frames']} {record['label_id']}\n")
+        for name in SPLIT_FILES[split]:
+            files.write_text(dest / "settings" / "rrcomm" / name, "".join(lines))
+    shutil.copyfile(out_dir / files.CLASS_IND, dest / files.CLASS_IND)
+    return exported
+
+
+# -- preview --------------------------------------------------------------------------------
+
+
+def contact_sheet(frames: np.ndarray, *, fps: float, columns: int = 4, tiles: int = 12,
+                  title: str = "") -> np.ndarray:
+    """Evenly spaced frames of a clip on one RGB image, each stamped with its time."""
+    import cv2
+
+    n = len(frames)
+    picks = np.unique(np.linspace(0, n - 1, min(tiles, n)).round().astype(int))
+    h, w = frames.shape[1:3]
+    rows = -(-len(picks) // columns)
+    bar = 24 if title else 0
+    sheet = np.full((bar + rows * (h + 2), columns * (w + 2), 3), 255, np.uint8)
+    scale = max(0.35, w / 640)
+    if title:
+        cv2.putText(sheet, title, (4, 17), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1,
+                    cv2.LINE_AA)
+    for k, i in enumerate(picks):
+        r, c = divmod(k, columns)
+        tile = frames[i].copy()
+        cv2.putText(tile, f"{i / fps:.1f} s", (4, h - 6), cv2.FONT_HERSHEY_SIMPLEX, scale,
+                    (255, 255, 255), 1, cv2.LINE_AA)
+        y, x = bar + r * (h + 2) + 1, c * (w + 2) + 1
+        sheet[y : y + h, x : x + w] = tile
+    return sheet
+
+
+def write_png(path: Path, rgb: np.ndarray) -> None:
+    import cv2
+
+    ok, png = cv2.imencode(".png", rgb[..., ::-1])
+    if not ok:
+        raise RuntimeError("OpenCV could not encode the contact sheet")
+    with files.atomic_open(path, "wb") as f:
+        f.write(png.tobytes())
+
+
+def preview_clip(message: str, *, condition: str | None = None, out_dir: str | os.PathLike =
+                 "preview", seed: int = 0, instance: int = 0, size=(320, 256),
+                 fps: float = 30.0) -> dict[str, Path]:
+    """Render one clip exactly as ``generate`` would (same seeds) and its contact sheet."""
+    from aqua_sim.dataset_plan import check_int, check_size, plan_jobs, resolve_inputs
+    from aqua_sim.dataset_worker import make_renderer, render_clip
+
+    width, height = check_size(size)
+    seed = check_int("seed", seed, 0, 2**63 - 1)
+    fps = float(video.frame_rate(float(fps)))
+    all_gestures, gestures, conditions = resolve_inputs(
+        [message], [condition] if condition else None, 0, seed)
+    job = plan_jobs(gestures, conditions[:1], instances=instance + 1, seed=seed,
+                    num_classes=len(all_gestures))[instance]
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = {"video": out_dir / f"{job.clip_id}.mp4",
+             "ground_truth": out_dir / f"{job.clip_id}.npz",
+             "sheet": out_dir / f"{job.clip_id}.png"}
+    renderer = make_renderer(conditions[0], width=width, height=height, layers=(),
+                             seed=job.scene_seed)
+    try:
+        render_clip(job, gestures[0], conditions[0], renderer, fps=fps,
+                    video_path=paths["video"], ground_truth_path=paths["ground_truth"])
+    finally:
+        renderer.close()
+    frames = video.read_frames(paths["video"])
+    write_png(paths["sheet"], contact_sheet(frames, fps=fps, title=f"{job.clip_id}  seed {seed}"))
+    return paths
