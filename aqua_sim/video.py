@@ -26,10 +26,13 @@ MAX_FPS = 240.0
 
 
 def frame_rate(fps: float) -> Fraction:
-    """The exact rational rate for ``fps`` (30 -> 30/1, 29.97 -> 30000/1001)."""
+    """The exact rational rate for ``fps`` (30 -> 30/1, 29.97 -> 30000/1001, 12.5 -> 25/2)."""
     if not (np.isfinite(fps) and 0.0 < fps <= MAX_FPS):
         raise ValueError(f"fps={fps} must be in (0, {MAX_FPS:g}]")
-    return Fraction(fps).limit_denominator(1001)
+    ntsc = round(fps * 1.001)
+    if ntsc > 0 and abs(fps - ntsc / 1.001) < 5e-3 and abs(fps - ntsc) > 5e-3:
+        return Fraction(ntsc * 1000, 1001)  # the NTSC family: 23.976, 29.97, 59.94
+    return Fraction(fps).limit_denominator(1000)
 
 
 def temporary_path(dest: Path) -> Path:
