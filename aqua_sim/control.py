@@ -112,6 +112,7 @@ class DepthGains:
     d_n_s_m: float = 30.0  # N per m/s of vertical speed
     force_limit_n: float = 15.0
     integral_limit_n: float = 5.0
+    integral_band_m: float = 0.2  # integrate only this close to the target (no windup on steps)
 
 
 class DepthController:
@@ -127,7 +128,9 @@ class DepthController:
     def update(self, z_m: float, z_target_m: float, vz_m_s: float, dt_s: float) -> float:
         g = self.gains
         error = z_target_m - z_m
-        integral = self.integral + g.i_n_m_s * error * dt_s
+        integral = self.integral
+        if abs(error) < g.integral_band_m:
+            integral += g.i_n_m_s * error * dt_s
         self.integral = float(np.clip(integral, -g.integral_limit_n, g.integral_limit_n))
         force = g.p_n_m * error + self.integral - g.d_n_s_m * vz_m_s
         return float(np.clip(force, -g.force_limit_n, g.force_limit_n))

@@ -74,10 +74,11 @@ def make_flipper():
     return plate
 
 
-def main():
-    MESH_DIR.mkdir(exist_ok=True)
+def main(out_dir: Path = MESH_DIR):
+    out_dir = Path(out_dir)
+    out_dir.mkdir(exist_ok=True)
     for name, mesh in (("hull", make_hull()), ("dome", make_dome()), ("flipper", make_flipper())):
-        path = MESH_DIR / f"{name}.stl"
+        path = out_dir / f"{name}.stl"
         mesh.export(path)
         print(f"{path.name}: {len(mesh.faces)} faces, volume {mesh.volume * 1e3:.3f} L, "
               f"extents {np.round(mesh.extents, 4).tolist()} m, "

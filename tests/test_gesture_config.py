@@ -1,0 +1,71 @@
+"""Gesture files with bad values are refused with the file and the field named."""
+
+import pytest
+
+from aqua_sim.config import ConfigError
+from aqua_sim.gestures import Variation, load_gesture, load_gestures, vary
+
+GOOD = """\
+name: TEST
+index: 1
+type: CC
+description: A test gesture.
+segments:
+  - {duration: 1.0, yaw: 30}
+  - repeat: 2
+    segments:
+      - {duration: 0.5, roll_rate: 720}
+"""
+
+
+def write(tmp_path, text, name="test_gesture.yaml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_good_file_loads_and_unrolls_repeats(tmp_path):
+    g = load_gesture(write(tmp_path, GOOD))
+    segments = g.segments()
+    assert g.id == "test_gesture" and len(segments) == 3
+    assert g.duration_s == pytest.approx(2.0)
+    assert segments[1].rotation_rad[0] == pytest.approx(2 * 3.141592653589793)  # 720 deg/s x 0.5 s
+
+
+@pytest.mark.parametrize(
+    "old, new, field, words",
+    [
+        ("yaw: 30}", "yaw: 30, wobble: 3}", "segments[0].wobble", "unknown key"),
+        ("yaw: 30}", "yaw: thirty}", "segments[0].yaw", "expected a number"),
+        ("duration: 1.0", "duration: 0", "segments[0].duration", "positive"),
+        ("duration: 1.0", "duration: -2", "segments[0].duration", "positive"),
+        ("yaw: 30}", "yaw: .nan}", "segments[0].yaw", "finite"),
+        ("type: CC", "type: XX", "type", "valid choices: D, I/C, CC"),
+        ("index: 1", "index: one", "index", "integer"),
+        ("roll_rate: 720", "roll_rate: 720, roll: 5", "segments[1].segments[0].roll_rate", "either"),
+        ("repeat: 2", "repeat: 0", "segments[1].repeat", ">= 1"),
+        ("name: TEST\n", "", "name", "missing"),
+    ],
+)
+def test_bad_values_are_refused_with_file_and_field(tmp_path, old, new, field, words):
+    assert old in GOOD
+    path = write(tmp_path, GOOD.replace(old, new, 1))
+    with pytest.raises(ConfigError) as info:
+        load_gesture(path)
+    message = str(info.value)
+    assert str(path) in message and f"'{field}'" in message and words in message, message
+
+
+def test_duplicate_class_index_is_refused(tmp_path):
+    write(tmp_path, GOOD, "a.yaml")
+    write(tmp_path, GOOD, "b.yaml")
+    with pytest.raises(ConfigError, match="index 1 already used"):
+        load_gestures(tmp_path)
+
+
+def test_variation_keeps_whole_turns_and_scales_the_rest(tmp_path):
+    g = load_gesture(write(tmp_path, GOOD))
+    varied = vary(g.segments(), Variation(time_scale=1.1, amplitude=1.05))
+    assert varied[0].duration_s == pytest.approx(1.1)
+    assert varied[0].rotation_rad[2] == pytest.approx(g.segments()[0].rotation_rad[2] * 1.05)
+    assert varied[1].rotation_rad[0] == g.segments()[1].rotation_rad[0]  # 360 deg stays 360
