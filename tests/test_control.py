@@ -13,9 +13,10 @@ INERTIA = np.diag([0.11, 0.62, 0.68])
 DAMPING = np.array([0.16, 2.2, 0.7])  # quadratic, N m s^2
 
 
-def fly_toy(controller, target_fn, seconds, dt=1 / 60, substeps=10, disturbance=np.zeros(3)):
+def fly_toy(controller, target_fn, seconds, dt=1 / 60, substeps=10, disturbance=(0, 0, 0)):
     """Rigid body with quadratic damping, integrated with small Euler steps."""
     q, w = rotations.IDENTITY.copy(), np.zeros(3)
+    disturbance = np.asarray(disturbance, float)
     history = []
     for k in range(round(seconds / dt)):
         tq, tw, ta = target_fn(k * dt)
