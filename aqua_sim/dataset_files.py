@@ -39,6 +39,10 @@ DEPTH_MAX_M = 65.535  # 65535 mm: this far or farther, or no geometry (open wate
 _ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)  # fixed member time stamp: npz bytes depend on content only
 
 
+class DatasetError(ValueError):
+    """A request the generator refuses: bad arguments, or an OUT it must not touch."""
+
+
 # -- atomic writes ---------------------------------------------------------------------------
 
 
@@ -257,6 +261,10 @@ def class_folder(class_index: int, label: str, num_classes: int) -> str:
 # -- exclusive use of OUT -------------------------------------------------------------------
 
 
+class LockedError(DatasetError):
+    """Another run holds the dataset folder."""
+
+
 class OutputLock:
     """An exclusive ``flock`` on ``OUT/.generate.lock``: two runs never write one dataset.
 
@@ -270,24 +278,35 @@ class OutputLock:
     def __enter__(self) -> OutputLock:
         import fcntl
 
-        self._fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            holder = os.pread(self._fd, 64, 0).decode(errors="replace").strip() or "?"
-            os.close(self._fd)
-            self._fd = None
-            raise RuntimeError(
-                f"{self.path.parent}: another 'aqua-sim generate' (pid {holder}) is writing this "
-                "dataset; wait for it or choose another --out"
-            ) from None
+        while True:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "?"
+                os.close(fd)
+                raise LockedError(
+                    f"{self.path.parent}: another 'aqua-sim generate' (pid {holder}) is writing "
+                    "this dataset; wait for it to finish or choose another --out"
+                ) from None
+            try:
+                same = os.fstat(fd).st_ino == os.stat(self.path).st_ino
+            except FileNotFoundError:
+                same = False
+            if same:
+                break
+            os.close(fd)  # locked a file its holder unlinked on the way out: take the new one
+        self._fd = fd
         os.ftruncate(self._fd, 0)
         os.pwrite(self._fd, str(os.getpid()).encode(), 0)
         return self
 
     def __exit__(self, *exc) -> None:
         if self._fd is not None:
-            os.close(self._fd)  # releases the flock; the file stays (removing it would race)
+            # Unlinked while still held: a run that opens the name now makes a new file and
+            # locks that, and this run is only closing. The lock is not part of the dataset.
+            self.path.unlink(missing_ok=True)
+            os.close(self._fd)
             self._fd = None
 
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from aqua_sim import __version__, video
 from aqua_sim import dataset_files as files
+from aqua_sim.dataset_files import DatasetError
 
 FORMAT_VERSION = 1
 LAYERS = ("depth", "mask")
@@ -27,10 +28,6 @@ DEFAULT_FPS = 30.0
 MAX_SIDE_PX = 4096
 MAX_INSTANCES = 1000
 MAX_RANDOM_CONDITIONS = 1000
-
-
-class DatasetError(ValueError):
-    """A request the generator refuses: bad arguments, or an OUT it must not touch."""
 
 
 

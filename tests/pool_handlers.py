@@ -1,0 +1,21 @@
+"""Handlers for the worker-pool tests; importable by spawned workers (tests/ is on sys.path)."""
+
+import os
+
+
+class Echo:
+    """Doubles numbers; raises on "boom"; kills its own process on "die"; remembers its group."""
+
+    def __init__(self):
+        self.seen = []
+
+    def __call__(self, payload):
+        group, value = payload
+        self.seen.append(group)
+        if value == "boom":
+            raise ValueError("boom requested")
+        if value == "die":
+            os._exit(3)
+        if value == "env":
+            return os.environ.get("AQUA_SIM_TEST_ENV")
+        return {"pid": os.getpid(), "value": value * 2, "groups_seen": list(self.seen)}
