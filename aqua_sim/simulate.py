@@ -107,43 +107,47 @@ class AquaPhysics:
         return np.diag(i)
 
     def _apply_wrench(self) -> None:
-        """Sets the hull's external force and torque for the coming physics step."""
+        """Sets the hull's external force and torque for the coming physics step.
+
+        Everything is summed in the body frame about the centre of mass, then rotated once.
+        """
         d, s = self.data, self.state
         pos = d.qpos[s.qpos_adr : s.qpos_adr + 3]
         R = rotations.to_matrix(d.qpos[s.qpos_adr + 3 : s.qpos_adr + 7])
         vel = d.qvel[s.qvel_adr : s.qvel_adr + 3]
         w_body = d.qvel[s.qvel_adr + 3 : s.qvel_adr + 6]
-        cob_w = R @ self.cob_rel_com
-        depth_fraction = hydro.submerged_fraction(
-            pos[2] + (R @ self.trim.cob_body_m)[2], self.hull_height_m
-        )
-        f_buoy = hydro.buoyancy_force(self.trim.volume_m3, self.water, depth_fraction)
-        f_drag, t_drag = hydro.drag_wrench(
+        cob_z = pos[2] + R[2] @ self.trim.cob_body_m
+        fraction = hydro.submerged_fraction(cob_z, self.hull_height_m)
+        # Buoyancy acts along world +z, which is R's third row in body coordinates.
+        f_buoy = hydro.buoyancy_force(self.trim.volume_m3, self.water, fraction)[2] * R[2]
+        f_drag_w, t_drag_w = hydro.drag_wrench(
             R, vel, w_body, self.water.current_at(self.t_s), self.water, self.drag
         )
-        # Thrust: (fx, 0, fz) at each hip, body frame.
+        f_drag, t_drag = R.T @ f_drag_w, R.T @ t_drag_w
         fx, fz = self.thrust_body[:, 0], self.thrust_body[:, 1]
-        f_thrust_b = np.array([fx.sum(), 0.0, fz.sum()])
         r = self.hips_rel_com
-        t_thrust_b = np.array(
-            [(r[:, 1] * fz).sum(), (r[:, 2] * fx - r[:, 0] * fz).sum(), (-r[:, 1] * fx).sum()]
-        )
-        origin_rel_com_w = R @ (-self.com_body)
-        force = f_buoy + f_drag + R @ f_thrust_b
-        torque = (
-            np.cross(cob_w, f_buoy)
-            + t_drag
-            + np.cross(origin_rel_com_w, f_drag)
-            + R @ t_thrust_b
-        )
-        d.xfrc_applied[self.hull, :3] = force
-        d.xfrc_applied[self.hull, 3:] = torque
+        force = f_buoy + f_drag
+        force[0] += fx.sum()
+        force[2] += fz.sum()
+        torque = _cross(self.cob_rel_com, f_buoy) + t_drag + _cross(-self.com_body, f_drag)
+        torque[0] += (r[:, 1] * fz).sum()
+        torque[1] += (r[:, 2] * fx - r[:, 0] * fz).sum()
+        torque[2] -= (r[:, 1] * fx).sum()
+        d.xfrc_applied[self.hull, :3] = R @ force
+        d.xfrc_applied[self.hull, 3:] = R @ torque
 
     def step(self) -> None:
         """One physics step with the hydrodynamic wrench of the current state."""
         self._apply_wrench()
         mujoco.mj_step(self.model, self.data)
         self.t_s += self.clocks.physics_dt_s
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of two 3-vectors (np.cross costs ten times more on tiny arrays)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
 
 
 def _accumulate(acc: np.ndarray, R: np.ndarray, w_body: np.ndarray, dt: float) -> None:
@@ -267,11 +271,10 @@ def simulate_gesture(
         else:
             depth_target = None
         force_body[1] = 0.0
-        thrust_cmd = allocator.allocate(force_body, torque)
+        sim.thrust_body = flippers.step(allocator.allocate(force_body, torque), clocks.control_dt_s)
 
         for _ in range(clocks.substeps_per_control):
-            sim.thrust_body, hinge = flippers.step(thrust_cmd, sim.t_s, clocks.physics_dt_s)
-            d.ctrl[s.hip_act_ids] = hinge
+            d.ctrl[s.hip_act_ids] = flippers.hinge_targets(sim.t_s)
             sim.step()
             _accumulate(accumulated, rotations.to_matrix(s.quat(d)), s.ang_vel_body(d),
                         clocks.physics_dt_s)

@@ -101,13 +101,12 @@ class FlipperBank:
         n = len(self.phase)
         self.offset_rad = np.zeros(n)  # continuous (unwrapped) hinge offsets
         self.thrust_n = np.zeros(n)  # magnitude being produced
+        self.amplitude_rad = np.zeros(n)
 
-    def step(
-        self, thrust_cmd: np.ndarray, t_s: float, dt_s: float
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Advances the flippers by ``dt_s`` towards the commanded thrust vectors (6, 2).
+    def step(self, thrust_cmd: np.ndarray, dt_s: float) -> np.ndarray:
+        """Advances offsets and thrust by one control period towards the command (6, 2).
 
-        Returns (thrust vectors actually produced (6, 2), hinge angle targets (6,) rad).
+        Returns the thrust vectors (6, 2) the flippers produce over that period.
         """
         p = self.params
         fx, fz = thrust_cmd[:, 0], thrust_cmd[:, 1]
@@ -123,10 +122,15 @@ class FlipperBank:
         target = magnitude * np.maximum(np.cos(misalignment), 0.0)
         alpha = dt_s / (p.thrust_time_constant_s + dt_s)
         self.thrust_n = self.thrust_n + alpha * (target - self.thrust_n)
-        direction = np.stack([np.cos(self.offset_rad), -np.sin(self.offset_rad)], axis=1)
-        thrust = self.thrust_n[:, None] * direction
-        amplitude = p.max_amplitude_rad * np.sqrt(np.clip(self.thrust_n / p.max_thrust_n, 0, 1))
-        hinge = self.offset_rad + amplitude * np.sin(
-            2.0 * np.pi * p.flap_frequency_hz * t_s + self.phase
+        self.amplitude_rad = p.max_amplitude_rad * np.sqrt(
+            np.clip(self.thrust_n / p.max_thrust_n, 0.0, 1.0)
         )
-        return thrust, hinge
+        thrust = np.empty((len(self.phase), 2))
+        thrust[:, 0] = self.thrust_n * np.cos(self.offset_rad)
+        thrust[:, 1] = -self.thrust_n * np.sin(self.offset_rad)
+        return thrust
+
+    def hinge_targets(self, t_s: float) -> np.ndarray:
+        """Hip angles (rad) at time ``t_s``: flapping about the offset, tripod phases."""
+        omega = 2.0 * np.pi * self.params.flap_frequency_hz
+        return self.offset_rad + self.amplitude_rad * np.sin(omega * t_s + self.phase)

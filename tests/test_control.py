@@ -114,8 +114,9 @@ def test_flipper_bank_turns_and_flaps_towards_the_command():
     params = FlipperParams()
     bank = FlipperBank(params)
     down = np.tile([0.0, -10.0], (6, 1))  # thrust straight down: plates point up, q = +pi/2
-    for k in range(200):
-        thrust, hinge = bank.step(down, k * 0.002, 0.002)
+    for _ in range(60):
+        thrust = bank.step(down, 1 / 60)
+    hinge = bank.hinge_targets(0.1)
     assert np.allclose(bank.offset_rad, math.pi / 2, atol=1e-6)
     assert np.allclose(thrust, down, atol=1e-3)
     amplitude = params.max_amplitude_rad * math.sqrt(10.0 / params.max_thrust_n)

@@ -5,7 +5,7 @@
        (aqua_sim/hydro.py, aqua_sim/thrust.py), so MuJoCo's own fluid model stays off. -->
   <compiler angle="radian" meshdir="meshes" autolimits="true"/>
 
-  <option timestep="0.002" integrator="implicitfast" density="0" viscosity="0"/>
+  <option timestep="0.004" integrator="implicitfast" density="0" viscosity="0"/>
 
   <asset>
     <mesh name="hull" file="hull.stl"/>
