@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -21,6 +22,8 @@ from aqua_sim import video
 from aqua_sim.dataset_plan import ClipJob, clip_generators, jsonable
 
 STAGES = ("simulation", "rendering", "image_formation", "encoding", "writing")
+# Fault injection for tests of failure handling: clip ids (comma-separated) that fail on purpose.
+FAULT_ENV = "AQUA_SIM_FAULT_CLIPS"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,6 +86,8 @@ def render_clip(job: ClipJob, gesture, condition, renderer, *, fps: float, video
             t_enc = time.perf_counter()
             writer.write(frame.rgb)
             timings["encoding"] += time.perf_counter() - t_enc
+            if writer.num_frames == 2 and job.clip_id in os.environ.get(FAULT_ENV, "").split(","):
+                raise RuntimeError(f"fault injected by {FAULT_ENV} mid-clip")
             camera_pos.append(frame.camera_pos_m)
             camera_quat.append(frame.camera_quat)
             boxes.append(np.full(4, np.nan) if frame.bbox_xyxy is None else frame.bbox_xyxy)

@@ -257,3 +257,232 @@ def _tiny_conditions():
     train = next(c.id for c in conditions if c.split == "train")
     test = next(c.id for c in conditions if c.split == "test")
     return [train, test]
+
+
+# -- end to end: a tiny dataset, really rendered ------------------------------------------------
+
+TINY = dict(gestures=["battery_low", "u_turn"], size=(64, 48), fps=15.0, max_duration_s=0.6,
+            layers=("depth", "mask"), seed=3)
+TINY_FRAMES = 9  # 0.6 s at 15 frames/s
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    """Every file under ``root`` by relative path (the lock file is not part of a dataset)."""
+    return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*"))
+            if p.is_file() and p.name != files.LOCK_FILE}
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """An uninterrupted run with 2 workers: 2 messages x (1 train + 1 test condition)."""
+    out = tmp_path_factory.mktemp("reference")
+    report = dataset.generate_dataset(out, conditions=_tiny_conditions(), workers=2,
+                                      progress=False, **TINY)
+    assert report.ok, report.summary()
+    assert report.made == 4 and report.frames == 4 * TINY_FRAMES
+    return out
+
+
+def test_tiny_dataset_round_trips(reference):
+    from aqua_sim import video
+    from aqua_sim.dataset_tools import validate_dataset
+
+    info = json.loads((reference / "dataset.json").read_text())
+    assert info["num_classes"] == 15 and len(info["classes"]) == 15
+    assert (info["width"], info["height"], info["fps"]) == (64, 48, 15.0)
+    assert info["splits"]["train"]["clips"] == 2 and info["splits"]["test"]["clips"] == 2
+    assert info["master_seed"] == 3 and info["config"]["layers"] == ["depth", "mask"]
+    train_id, test_id = _tiny_conditions()
+    assert set(info["config"]["conditions"]) == {train_id, test_id}
+    classes = (reference / "classInd.txt").read_text().splitlines()
+    assert classes[0] == "1 BATTERY_LOW" and len(classes) == 15
+    for split, condition in (("train", train_id), ("test", test_id)):
+        records = [json.loads(line) for line in
+                   (reference / split / "metadata.jsonl").read_text().splitlines()]
+        assert [r["clip_id"] for r in records] == sorted(r["clip_id"] for r in records)
+        assert {r["label"] for r in records} == {"BATTERY_LOW", "U_TURN"}
+        annotations = (reference / "annotations" / f"{split}.txt").read_text().splitlines()
+        assert annotations == [f"{split}/{r['file_name']} {r['label_id']}" for r in records]
+        for r in records:
+            assert r["condition"] == condition and r["split"] == split and r["truncated"]
+            assert r["file_name"] == f"{r['label_id'] + 1:02d}_{r['label']}/{r['clip_id']}.mp4"
+            assert r["clip_id"] == f"{r['label']}__{condition}__00"
+            assert r["seed"] == dataset.clip_seed(3, r["message"], condition, 0)
+            assert r["frames"] == TINY_FRAMES and r["duration_s"] == pytest.approx(0.6)
+            frames = video.read_frames(reference / split / r["file_name"])
+            assert frames.shape == (TINY_FRAMES, 48, 64, 3)
+            assert frames.std() > 3.0  # not blank
+            truth = np.load(reference / "ground_truth" / f"{r['clip_id']}.npz")
+            np.testing.assert_allclose(truth["t"], np.arange(TINY_FRAMES) / 15.0, atol=1e-9)
+            assert truth["quat"].shape == (TINY_FRAMES, 4)
+            np.testing.assert_allclose(np.linalg.norm(truth["quat"], axis=1), 1.0, atol=1e-6)
+            assert truth["camera_pos"].shape == (TINY_FRAMES, 3)
+            assert truth["camera_quat"].shape == (TINY_FRAMES, 4)
+            boxes = truth["bbox_xyxy"]
+            assert boxes.shape == (TINY_FRAMES, 4) and np.isfinite(boxes).all(axis=1).any()
+            seen = boxes[np.isfinite(boxes).all(axis=1)]
+            assert (seen[:, 0] < seen[:, 2]).all() and (seen[:, 1] < seen[:, 3]).all()
+            layers = files.decode_layers(reference / "layers" / f"{r['clip_id']}.npz")
+            assert layers["depth_m"].shape == layers["mask"].shape == (TINY_FRAMES, 48, 64)
+            assert layers["mask"].any(axis=(1, 2)).any()  # the robot is in view
+            robot_depth = layers["depth_m"][layers["mask"]]
+            assert 0.5 < np.median(robot_depth) < 10.0  # camera 1.5-5 m from the speaker
+    report = validate_dataset(reference)
+    assert report.ok, report.problems
+    assert report.clips == 4 and report.frames == 4 * TINY_FRAMES
+
+
+def test_killed_run_resumed_equals_uninterrupted(reference, tmp_path):
+    """SIGKILL the whole run (parent and workers) after its first clip lands, then resume."""
+    out = tmp_path / "killed"
+    script = (
+        "import sys, json; from aqua_sim.dataset import generate_dataset; "
+        "generate_dataset(sys.argv[1], progress=False, workers=1, conditions=json.loads("
+        "sys.argv[2]), **json.loads(sys.argv[3]))"
+    )
+    tiny = dict(TINY, size=list(TINY["size"]), layers=list(TINY["layers"]))
+    proc = subprocess.Popen([sys.executable, "-c", script, str(out),
+                             json.dumps(_tiny_conditions()), json.dumps(tiny)],
+                            cwd=REPO, start_new_session=True, stderr=subprocess.PIPE)
+    metadata = [out / "train" / "metadata.jsonl", out / "test" / "metadata.jsonl"]
+    deadline = time.monotonic() + 240
+    try:
+        while not any(p.exists() and p.stat().st_size for p in metadata):
+            assert proc.poll() is None, proc.stderr.read().decode()
+            assert time.monotonic() < deadline, "no clip finished in time"
+            time.sleep(0.02)
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    listed = sum(len(p.read_text().splitlines()) for p in metadata if p.exists())
+    assert 1 <= listed < 4
+    # Whatever the kill interrupted, nothing named like a finished file is half-written.
+    from aqua_sim import video
+
+    for mp4 in out.rglob("*.mp4"):
+        assert video.count_frames(mp4, decode=True) == TINY_FRAMES
+    for npz in out.rglob("*.npz"):
+        np.load(npz)["t" if npz.parent.name == "ground_truth" else "mask_bits"]
+
+    report = dataset.generate_dataset(out, conditions=_tiny_conditions(), workers=2,
+                                      progress=False, **TINY)
+    assert report.ok and report.already_done == listed and report.made == 4 - listed
+    assert not list(out.rglob(".*.tmp"))
+    assert _tree(out) == _tree(reference)
+
+
+def test_rerun_skips_finished_clips_and_changes_nothing(reference):
+    before = _tree(reference)
+    report = dataset.generate_dataset(reference, conditions=_tiny_conditions(), workers=2,
+                                      progress=False, **TINY)
+    assert report.ok and report.made == 0 and report.already_done == 4
+    assert _tree(reference) == before
+
+
+def test_an_out_made_with_another_config_is_refused(reference):
+    before = _tree(reference)
+    with pytest.raises(dataset.DatasetError, match="different config.*seed.*--overwrite"):
+        dataset.generate_dataset(reference, conditions=_tiny_conditions(), progress=False,
+                                 **dict(TINY, seed=4))
+    assert _tree(reference) == before
+
+
+def test_overwrite_starts_again(reference, tmp_path):
+    import shutil
+
+    out = tmp_path / "copy"
+    shutil.copytree(reference, out)
+    (out / "mine.txt").write_text("not the generator's")
+    report = dataset.generate_dataset(out, conditions=_tiny_conditions()[:1], workers=1,
+                                      progress=False, overwrite=True,
+                                      **dict(TINY, gestures=["u_turn"], layers=()))
+    assert report.ok and report.made == 1
+    assert not (out / "test").exists() and not (out / "layers").exists()
+    assert len((out / "train" / "metadata.jsonl").read_text().splitlines()) == 1
+    assert (out / "mine.txt").exists()  # only the generator's own entries are removed
+
+
+def test_validate_finds_broken_files(reference, tmp_path):
+    import shutil
+
+    from aqua_sim.dataset_tools import validate_dataset
+
+    out = tmp_path / "broken"
+    shutil.copytree(reference, out)
+    mp4 = sorted((out / "train").rglob("*.mp4"))[0]
+    mp4.write_bytes(mp4.read_bytes()[: mp4.stat().st_size // 2])
+    meta = out / "test" / "metadata.jsonl"
+    lines = meta.read_text().splitlines()
+    record = json.loads(lines[0])
+    record["label_id"] = 5
+    meta.write_text(json.dumps(record) + "\n")  # one record dropped, the other mislabelled
+    report = validate_dataset(out)
+    text = "\n".join(report.problems)
+    assert not report.ok
+    assert mp4.name in text
+    assert "test: 1 of 2 clips" in text
+    assert "disagree with classInd.txt" in text
+    assert "annotations/test.txt does not match" in text
+    assert "is not in metadata.jsonl" in text  # the dropped clip's video is still there
+
+
+def test_export_to_frame_folders(reference, tmp_path):
+    import cv2
+
+    from aqua_sim.dataset_tools import export_frames
+
+    dest = tmp_path / "frames"
+    assert export_frames(reference, dest) == 4
+    assert export_frames(reference, dest) == 0  # resumable: finished clips are kept
+    train = (dest / "settings" / "rrcomm" / "train_split1.txt").read_text().splitlines()
+    val = (dest / "settings" / "rrcomm" / "val_split1.txt").read_text().splitlines()
+    assert len(train) == 2 and len(val) == 2
+    assert (dest / "settings" / "rrcomm" / "val_rgb_split1.txt").read_text().splitlines() == val
+    for line in train + val:
+        clip, count, label = line.split()
+        assert int(count) == TINY_FRAMES and 0 <= int(label) < 15
+        jpgs = sorted((dest / "rrcomm_frames" / clip).iterdir())
+        assert [p.name for p in jpgs] == [f"img_{i:05d}.jpg" for i in range(1, TINY_FRAMES + 1)]
+        assert cv2.imread(str(jpgs[0])).shape == (48, 64, 3)
+
+
+def test_preview_is_seeded_and_makes_a_contact_sheet(tmp_path):
+    import cv2
+
+    from aqua_sim import video
+    from aqua_sim.dataset_tools import preview_clip
+
+    condition = _tiny_conditions()[0]
+    kwargs = dict(condition=condition, size=(48, 32), fps=10.0)
+    a = preview_clip("yes", out_dir=tmp_path / "a", seed=0, **kwargs)
+    b = preview_clip("yes", out_dir=tmp_path / "b", seed=0, **kwargs)
+    c = preview_clip("yes", out_dir=tmp_path / "c", seed=1, **kwargs)
+    assert a["video"].read_bytes() == b["video"].read_bytes()
+    assert a["video"].read_bytes() != c["video"].read_bytes()
+    frames_a, frames_c = video.read_frames(a["video"]), video.read_frames(c["video"])
+    assert frames_a.shape[1:] == (32, 48, 3)
+    if frames_a.shape == frames_c.shape:
+        assert np.abs(frames_a.astype(int) - frames_c.astype(int)).mean() > 0.5
+    sheet = cv2.imread(str(a["sheet"]))
+    assert sheet is not None and sheet.shape[1] == 4 * (48 + 2)
+
+
+def test_a_failing_clip_is_reported_and_the_others_are_made(tmp_path, monkeypatch, capsys):
+    from aqua_sim.cli import main
+    from aqua_sim.dataset_worker import FAULT_ENV
+
+    train_id = _tiny_conditions()[0]
+    failing = f"YES__{train_id}__00"
+    monkeypatch.setenv(FAULT_ENV, failing)
+    argv = ["generate", "--out", str(tmp_path), "--gestures", "yes,no", "--conditions",
+            train_id, "--size", "48x32", "--fps", "5", "--workers", "2"]
+    assert main(argv) == 1
+    captured = capsys.readouterr()
+    assert f"FAILED YES in {train_id} ({failing}): RuntimeError: fault injected" in captured.out
+    assert "1 of 2 clips" in captured.out
+    records = (tmp_path / "train" / "metadata.jsonl").read_text().splitlines()
+    assert [json.loads(r)["label"] for r in records] == ["NO"]
+    assert not list(tmp_path.rglob(f"{failing}*"))  # nothing of the failed clip is left
+    monkeypatch.delenv(FAULT_ENV)
+    assert main(argv) == 0  # the rerun makes only the missing clip
+    assert "2 of 2 clips" in capsys.readouterr().out
