@@ -259,8 +259,8 @@ def run_export(args: argparse.Namespace) -> int:
     from aqua_sim.dataset_tools import export_frames
 
     try:
-        count = export_frames(args.out, args.dest, quality=args.quality)
+        made, total = export_frames(args.out, args.dest, quality=args.quality)
     except DatasetError as exc:
         return _error("export-frames", str(exc))
-    print(f"exported {count} clip(s) to {args.dest} (others were already there)")
+    print(f"{total} clip(s) in {args.dest}: {made} exported now, {total - made} already there")
     return 0

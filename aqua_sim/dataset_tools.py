@@ -171,14 +171,14 @@ SPLIT_FILES = {"train": ("train_split1.txt", "train_rgb_split1.txt"),
 
 
 def export_frames(out_dir: str | os.PathLike, dest: str | os.PathLike, *,
-                  quality: int = 95) -> int:
+                  quality: int = 95) -> tuple[int, int]:
     """Write ``dest/rrcomm_frames/<clip>/img_00001.jpg`` ... and ``dest/settings/rrcomm/``.
 
     The split files hold ``<clip_dir> <num_frames> <label_id>`` lines; ``train_split1.txt``
     and ``val_split1.txt`` (the test split) are the names RRCommNet's trainer reads,
     ``*_rgb_split1.txt`` the same lists under Late-Temporal-BERT's names. A clip folder appears
     only once all its frames are written, so the export resumes after an interruption.
-    Returns the number of clips exported now.
+    Returns (clips exported now, clips in the export).
     """
     out_dir, dest = Path(out_dir), Path(dest)
     description = _load_description(out_dir)
@@ -188,7 +188,7 @@ def export_frames(out_dir: str | os.PathLike, dest: str | os.PathLike, *,
     frames_dir.mkdir(parents=True, exist_ok=True)
     for stale in frames_dir.glob(".*.tmp"):
         shutil.rmtree(stale, ignore_errors=True)
-    exported = 0
+    exported = total = 0
     for split, info in description["splits"].items():
         if info["clips"] == 0:
             continue
@@ -210,10 +210,11 @@ def export_frames(out_dir: str | os.PathLike, dest: str | os.PathLike, *,
                 os.replace(tmp, clip_dir)
                 exported += 1
             lines.append(f"{record['clip_id']} {record['frames']} {record['label_id']}\n")
+            total += 1
         for name in SPLIT_FILES[split]:
             files.write_text(dest / "settings" / "rrcomm" / name, "".join(lines))
     shutil.copyfile(out_dir / files.CLASS_IND, dest / files.CLASS_IND)
-    return exported
+    return exported, total
 
 
 # -- preview --------------------------------------------------------------------------------

@@ -432,8 +432,8 @@ def test_export_to_frame_folders(reference, tmp_path):
     from aqua_sim.dataset_tools import export_frames
 
     dest = tmp_path / "frames"
-    assert export_frames(reference, dest) == 4
-    assert export_frames(reference, dest) == 0  # resumable: finished clips are kept
+    assert export_frames(reference, dest) == (4, 4)
+    assert export_frames(reference, dest) == (0, 4)  # resumable: finished clips are kept
     train = (dest / "settings" / "rrcomm" / "train_split1.txt").read_text().splitlines()
     val = (dest / "settings" / "rrcomm" / "val_split1.txt").read_text().splitlines()
     assert len(train) == 2 and len(val) == 2
