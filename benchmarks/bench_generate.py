@@ -1,0 +1,181 @@
+"""End-to-end speed of dataset generation against rendering alone, and the gain of 2 workers.
+
+Renders a fixed workload (4 messages x one condition per family, full-length clips at the
+default 320 x 256, 30 fps) and prints, as medians over ``--repeats`` runs:
+
+* end-to-end frames/s of ``generate_dataset`` with 2 workers (and with 1), wall clock from the
+  call to its return: process start, renderer set-up, simulation, rendering, image formation,
+  encoding, writing;
+* where the workers' time goes (simulation, rendering, image formation, encoding, writing);
+* render-only frames/s of the same clips at the same settings, also in 2 spawned workers:
+  trajectories are simulated beforehand and frames are dropped instead of encoded;
+* the speed-up of 2 workers over 1, and the projected time of the default 375-clip dataset.
+
+Run: ``.venv/bin/python benchmarks/bench_generate.py [--repeats 3] [--workload small]``.
+Figures go to BENCHMARKS.md ("Rendering and dataset generation", "End to end"), with the load.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import tempfile
+import time
+
+MESSAGES = ("battery_low", "follow_me", "danger", "stop")
+
+
+class RenderOnly:
+    """Worker handler: render a pre-simulated trajectory and drop the frames."""
+
+    def __init__(self, size):
+        self.size, self.renderer, self.condition = size, None, None
+
+    def __call__(self, payload):
+        from aqua_sim.dataset import clip_generators
+        from aqua_sim.dataset_worker import make_renderer
+
+        job, condition, traj = payload
+        if self.condition != condition.id:
+            self.close()
+            self.renderer = make_renderer(condition, width=self.size[0], height=self.size[1],
+                                          layers=(), seed=job.scene_seed)
+            self.condition = condition.id
+        _, render_rng = clip_generators(job.seed)
+        t0 = time.perf_counter()
+        frames = sum(1 for _ in self.renderer.render_clip(traj, rng=render_rng))
+        return frames, time.perf_counter() - t0
+
+    def close(self):
+        if self.renderer is not None:
+            self.renderer.close()
+        self.renderer, self.condition = None, None
+
+
+def workload(per_family: int):
+    from aqua_sim.conditions import load_conditions
+
+    conditions = list(load_conditions().values())
+    chosen = []
+    for family in dict.fromkeys(c.family for c in conditions):
+        chosen += [c.id for c in conditions if c.family == family][:per_family]
+    return list(MESSAGES), chosen
+
+
+def end_to_end(messages, conditions, workers, size, env=None):
+    from aqua_sim.dataset import generate_dataset
+
+    saved = {k: os.environ.get(k) for k in (env or {})}
+    os.environ.update(env or {})
+    try:
+        with tempfile.TemporaryDirectory(prefix="bench_generate_") as out:
+            t0 = time.perf_counter()
+            report = generate_dataset(out, gestures=messages, conditions=conditions,
+                                      workers=workers, size=size, progress=False)
+            wall = time.perf_counter() - t0
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    if not report.ok:
+        sys.exit(f"generation failed:\n{report.summary()}")
+    return report.frames / wall, report
+
+
+def render_only(messages, conditions, workers, size):
+    import functools
+
+    from aqua_sim.conditions import load_conditions
+    from aqua_sim.dataset import clip_generators, plan_jobs
+    from aqua_sim.dataset_pool import Task, run_tasks
+    from aqua_sim.gestures import load_gestures
+    from aqua_sim.simulate import simulate_gesture
+
+    gestures, all_conditions = load_gestures(), load_conditions()
+    chosen = [all_conditions[c] for c in conditions]
+    jobs = plan_jobs([gestures[m] for m in messages], chosen, instances=1, seed=0,
+                     num_classes=len(gestures))
+    tasks = []
+    for job in jobs:  # the same trajectories generate makes, simulated before the clock starts
+        condition = all_conditions[job.condition_id]
+        sim_rng, _ = clip_generators(job.seed)
+        traj = simulate_gesture(gestures[job.gesture_id], rng=sim_rng, water=condition.water,
+                                fps=30.0, start_pos_m=condition.start_pos_m)
+        tasks.append(Task(job.clip_id, job.condition_id, (job, condition, traj)))
+    env = {"LP_NUM_THREADS": "1"} if workers > 1 and "LP_NUM_THREADS" not in os.environ else {}
+    t0 = time.perf_counter()
+    frames, busy = 0, 0.0
+    for result in run_tasks(tasks, handler_factory=functools.partial(RenderOnly, size),
+                            workers=workers, env=env):
+        if not result.ok:
+            sys.exit(f"render-only failed: {result.error}\n{result.detail}")
+        frames += result.value[0]
+        busy += result.value[1]
+    wall = time.perf_counter() - t0
+    return frames / wall, frames / busy
+
+
+def dataset_frames() -> int:
+    """Frames of the default dataset (every message in every condition, nominal tempo)."""
+    from aqua_sim.conditions import load_conditions
+    from aqua_sim.gestures import load_gestures
+
+    per_condition = sum(round(g.duration_s * 30.0) for g in load_gestures().values())
+    return per_condition * len(load_conditions())
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--per-family", type=int, default=1,
+                        help="conditions per family in the workload (default 1)")
+    parser.add_argument("--size", default="320x256")
+    args = parser.parse_args()
+    size = tuple(int(v) for v in args.size.split("x"))
+    messages, conditions = workload(args.per_family)
+    print(f"workload: {len(messages)} messages x {len(conditions)} conditions "
+          f"({', '.join(conditions)}), {size[0]}x{size[1]} at 30 fps; "
+          f"load before: {os.getloadavg()[0]:.2f}")
+    runs = {"e2e_2": [], "e2e_1": [], "e2e_1_lp1": [], "render_2": [], "render_core": []}
+    stages: dict[str, float] = {}
+    frames = 0
+    for repeat in range(args.repeats):
+        fps2, report = end_to_end(messages, conditions, 2, size)
+        runs["e2e_2"].append(fps2)
+        frames = report.frames
+        for k, v in report.stage_s.items():
+            stages[k] = stages.get(k, 0.0) + v
+        runs["e2e_1"].append(end_to_end(messages, conditions, 1, size)[0])
+        runs["e2e_1_lp1"].append(end_to_end(messages, conditions, 1, size,
+                                            env={"LP_NUM_THREADS": "1"})[0])
+        wall_fps, core_fps = render_only(messages, conditions, 2, size)
+        runs["render_2"].append(wall_fps)
+        runs["render_core"].append(core_fps)
+        print(f"  run {repeat + 1}: end-to-end 2 workers {fps2:.1f}, 1 worker "
+              f"{runs['e2e_1'][-1]:.1f} (LP_NUM_THREADS=1: {runs['e2e_1_lp1'][-1]:.1f}), "
+              f"render-only 2 workers {wall_fps:.1f} frames/s; load {os.getloadavg()[0]:.2f}")
+    med = {k: statistics.median(v) for k, v in runs.items()}
+    busy = sum(stages.values())
+    total = dataset_frames()
+    print(f"\nclips: {len(messages) * len(conditions)}, frames per run: {frames}")
+    print(f"end-to-end, 2 workers:      {med['e2e_2']:7.1f} frames/s")
+    print(f"end-to-end, 1 worker:       {med['e2e_1']:7.1f} frames/s "
+          f"(with LP_NUM_THREADS=1: {med['e2e_1_lp1']:.1f})")
+    print(f"render-only, 2 workers:     {med['render_2']:7.1f} frames/s "
+          f"(per busy worker: {med['render_core']:.1f})")
+    print(f"end-to-end / render-only:   {100 * med['e2e_2'] / med['render_2']:7.1f} %")
+    print(f"2 workers / 1 worker:       {med['e2e_2'] / med['e2e_1']:7.2f}x "
+          f"(vs 1 worker with LP_NUM_THREADS=1: {med['e2e_2'] / med['e2e_1_lp1']:.2f}x)")
+    print("worker time (2 workers, all runs): " + ", ".join(
+        f"{k.replace('_', ' ')} {100 * v / busy:.1f}%" for k, v in stages.items() if busy))
+    print(f"default dataset: {total} frames -> {total / med['e2e_2'] / 60:.1f} min projected "
+          "at the 2-worker end-to-end rate")
+    print(f"load after: {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
