@@ -101,7 +101,8 @@ class GenerationReport:
                          f"worker(s): {rate:.1f} frames/s")
             busy = sum(self.stage_s.values())
             if busy > 0:
-                parts = ", ".join(f"{k.replace('_', ' ')} {100 * v / busy:.0f}%"
+                names = {"setup": "renderer set-up", "rendering": "rendering + image formation"}
+                parts = ", ".join(f"{names.get(k, k)} {100 * v / busy:.0f}%"
                                   for k, v in self.stage_s.items() if v > 0)
                 lines.append(f"worker time: {parts}")
         for failure in self.failures:
@@ -278,6 +279,14 @@ def generate_dataset(
 def _run(out_dir, todo, report, all_gestures, conditions, seed, settings, workers, progress):
     from tqdm import tqdm
 
+    if not todo:
+        return
+    # Choose the GL back end here, in a probe subprocess (this process makes no GL context):
+    # the workers inherit MUJOCO_GL instead of probing each, and no GL fails before any spawn.
+    from aqua_sim import render
+
+    if render.GL_BACKEND is None:
+        raise DatasetError(render.gl_unavailable_message(None))
     by_id = {j.clip_id: j for j in todo}
     tasks = [Task(j.clip_id, j.condition_id,
                   (j, all_gestures[j.gesture_id], conditions[j.condition_id], seed)) for j in todo]

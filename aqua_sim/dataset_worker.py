@@ -21,7 +21,7 @@ from aqua_sim import dataset_files as files
 from aqua_sim import video
 from aqua_sim.dataset_plan import ClipJob, clip_generators, jsonable
 
-STAGES = ("simulation", "rendering", "image_formation", "encoding", "writing")
+STAGES = ("simulation", "rendering", "encoding", "writing")  # rendering includes image formation
 # Fault injection for tests of failure handling: clip ids (comma-separated) that fail on purpose.
 FAULT_ENV = "AQUA_SIM_FAULT_CLIPS"
 
@@ -78,7 +78,6 @@ def render_clip(job: ClipJob, gesture, condition, renderer, *, fps: float, video
 
     # 3. Render every frame and encode it; keep camera, box and the extra layers.
     camera_pos, camera_quat, boxes, depth, mask = [], [], [], [], []
-    stage_before = _renderer_stage_times(renderer)
     t_render = time.perf_counter()
     with video.VideoWriter(video_path, width=renderer.width, height=renderer.height,
                            fps=fps) as writer:
@@ -109,19 +108,11 @@ def render_clip(job: ClipJob, gesture, condition, renderer, *, fps: float, video
                 depth if depth and depth[0] is not None else None,
                 mask if mask and mask[0] is not None else None))
         timings["writing"] += time.perf_counter() - t_write
-    rendered = time.perf_counter() - t_render - timings["encoding"] - timings["writing"]
-    stage_after = _renderer_stage_times(renderer)
-    formation = stage_after.get("image_formation", 0.0) - stage_before.get("image_formation", 0.0)
-    timings["image_formation"] = formation
-    timings["rendering"] = max(0.0, rendered - formation)
+    # The renderer's generator does GL and the underwater image formation per frame.
+    timings["rendering"] = time.perf_counter() - t_render - timings["encoding"] - timings["writing"]
     return ClipOutput(frames=writer.num_frames, full_frames=full_frames,
                       variation=jsonable(traj.info.get("variation", {})),
                       sim_warnings=int(traj.info.get("warnings", 0)), timings_s=timings)
-
-
-def _renderer_stage_times(renderer) -> dict:
-    """Cumulative per-stage seconds if the renderer keeps them (``stage_times_s``), else {}."""
-    return dict(getattr(renderer, "stage_times_s", {}) or {})
 
 
 @dataclasses.dataclass(frozen=True)
