@@ -113,7 +113,9 @@ def add_generate_arguments(p: argparse.ArgumentParser) -> None:
                    help="extra per-clip layers in layers/<clip>.npz: depth (16-bit PNG, mm), "
                         "mask (robot segmentation, packed bits)")
     p.add_argument("--overwrite", action="store_true",
-                   help="delete a dataset in OUT made with other settings and start again")
+                   help="delete the dataset in OUT (only the generator's own files) and start "
+                        "again; without it a run resumes an OUT made with the same settings "
+                        "and refuses one made with others")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
