@@ -9,9 +9,10 @@ import argparse
 import sys
 
 from aqua_sim import __version__, dataset_cli, sim_cli
+from aqua_sim.rrcommnet import cli as rrcommnet_cli
 
 # Modules that add subcommands; each has ``register(subparsers)``.
-_COMMAND_MODULES = (sim_cli, dataset_cli)
+_COMMAND_MODULES = (sim_cli, dataset_cli, rrcommnet_cli)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,35 @@
+"""The RRCommNet recognizer (Enan et al., IROS 2022), trained on aqua-sim's generated clips.
+
+Split like nanoGPT: ``model`` (network and config, no I/O but the pretrained-weight loader),
+``data`` (dataset reader, decoding, transforms), ``train`` (loop, checkpoints, resume),
+``evaluate`` (the paper's 10-crop protocol and metrics), ``runtime`` (device, precision,
+allocator), ``cli`` (``aqua-sim train | evaluate | predict``).
+
+Importing this package does not import torch; the names below load their module on first use.
+"""
+
+from __future__ import annotations
+
+import importlib
+
+_EXPORTS = {
+    "RRCommNet": "model",
+    "RRCommNetConfig": "model",
+    "VARIANTS": "model",
+    "DEFAULT_CPU_VARIANT": "model",
+    "build_rrcommnet": "model",
+    "get_config": "model",
+    "load_pretrained_backbone": "model",
+    "open_dataset": "data",
+    "TrainOptions": "train",
+    "load_checkpoint": "train",
+    "model_from_checkpoint": "train",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f"{__name__}.{_EXPORTS[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,0 +1,255 @@
+"""``aqua-sim train``, ``aqua-sim evaluate`` and ``aqua-sim predict``.
+
+Handlers import torch and the trainer inside the handler, so ``aqua-sim --help`` stays instant.
+Bad input (a missing dataset or checkpoint, classes that differ from the checkpoint's, a
+corrupt video) ends with one line naming the file and exit status 2, not a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+# Kept in step with model.VARIANTS by a test; listed here so --help needs no torch import.
+MODEL_NAMES = ("rrcommnet", "rrcommnet-skip", "rrcommnet-cpu", "rrcommnet-tiny")
+_DEFAULT_MODEL = "rrcommnet-cpu"
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "train",
+        help="train RRCommNet on a generated dataset",
+        description="Train RRCommNet on a dataset made by generate.py; checkpoints every epoch "
+        "into --out (last.pt, best.pt, metrics.jsonl); --resume continues a stopped run.",
+    )
+    p.add_argument("--data", required=True, help="dataset folder (holds dataset.json)")
+    p.add_argument("--out", required=True, help="run folder, e.g. runs/cpu-30ep")
+    p.add_argument(
+        "--model",
+        default=_DEFAULT_MODEL,
+        choices=MODEL_NAMES,
+        help=f"variant (default {_DEFAULT_MODEL}, sized for a CPU)",
+    )
+    p.add_argument("--epochs", type=int, default=30, help="epochs in total (default 30)")
+    p.add_argument("--batch", type=int, default=8, help="clips per batch (default 8)")
+    p.add_argument(
+        "--accum",
+        type=int,
+        default=1,
+        help="batches per optimizer step (gradient accumulation, default 1)",
+    )
+    p.add_argument("--lr", type=float, default=1e-4, help="AdamW learning rate (default 1e-4)")
+    p.add_argument("--weight-decay", type=float, default=0.01)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--val",
+        default="heldout",
+        choices=("heldout", "test", "none"),
+        help="validation set for the best checkpoint: held-out training conditions "
+        "(default), the test split (optimistic test figures) or none",
+    )
+    p.add_argument(
+        "--val-conditions",
+        type=int,
+        default=2,
+        help="training conditions held out for --val heldout (default 2)",
+    )
+    p.add_argument("--no-flip", action="store_true", help="no horizontal flips in training")
+    p.add_argument(
+        "--fp32",
+        action="store_true",
+        help="CPU: plain float32 instead of bfloat16 autocast (CUDA always uses AMP)",
+    )
+    p.add_argument("--no-channels-last", action="store_true", help="keep the default memory layout")
+    p.add_argument("--device", default="auto", help="auto (CUDA when present), cpu, cuda, cuda:N")
+    p.add_argument(
+        "--workers", type=int, default=1, help="DataLoader decoding processes (default 1)"
+    )
+    p.add_argument("--pretrained", help="Kinetics 3D ResNeXt-101 weights (3D-ResNets-PyTorch .pth)")
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from last.pt")
+    p.add_argument(
+        "--stop-after",
+        type=int,
+        metavar="EPOCH",
+        help="stop after this epoch (the schedule still spans --epochs); resume later",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(handler=_train)
+
+    p = subparsers.add_parser(
+        "evaluate",
+        help="evaluate checkpoints with the paper's 10-crop protocol",
+        description="Score every clip of a split: consecutive windows, 10 crops each, averaged "
+        "scores, softmax. Writes metrics.json, confusion.json, confusion.png per checkpoint and "
+        "a Table III-style table.md.",
+    )
+    p.add_argument(
+        "--checkpoint",
+        required=True,
+        action="append",
+        help="best.pt or last.pt of a run; repeat to compare models in one table",
+    )
+    p.add_argument("--data", required=True, help="dataset folder")
+    p.add_argument("--split", default="test", choices=("train", "test"))
+    p.add_argument("--out", help="report folder (default: <first run folder>/eval_<split>)")
+    p.add_argument("--fp32", action="store_true", help="CPU: float32 instead of bfloat16 autocast")
+    p.add_argument("--device", default="auto")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=0,
+        help="decoding processes (default 0: decoding does not disturb the timings)",
+    )
+    p.add_argument("--no-progress", action="store_true")
+    p.set_defaults(handler=_evaluate)
+
+    p = subparsers.add_parser(
+        "predict",
+        help="recognise the message in one clip",
+        description="Print the recognised message and its probability.",
+    )
+    p.add_argument("clip", help="an MP4 clip")
+    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--top", type=int, default=3, help="also list the top N messages (default 3)")
+    p.add_argument("--fp32", action="store_true")
+    p.add_argument("--device", default="auto")
+    p.set_defaults(handler=_predict)
+
+
+def _user_error(exc: Exception) -> int:
+    print(f"error: {exc}", file=sys.stderr)
+    return 2
+
+
+def _train(args: argparse.Namespace) -> int:
+    from aqua_sim.rrcommnet.train import TrainOptions, train
+
+    options = TrainOptions(
+        data=args.data,
+        out=args.out,
+        model=args.model,
+        epochs=args.epochs,
+        batch_size=args.batch,
+        accum_steps=args.accum,
+        lr=args.lr,
+        weight_decay=args.weight_decay,
+        seed=args.seed,
+        val=args.val,
+        val_conditions=args.val_conditions,
+        flip=not args.no_flip,
+        bf16=not args.fp32,
+        channels_last=not args.no_channels_last,
+        device=args.device,
+        workers=args.workers,
+        pretrained=args.pretrained,
+        resume=args.resume,
+        stop_after=args.stop_after,
+        progress=not args.no_progress,
+    )
+    try:
+        summary = train(options)
+    except (OSError, ValueError) as exc:
+        return _user_error(exc)
+    print(
+        f"{summary['out']}: {summary['epochs_done']} epochs, best validation accuracy "
+        f"{summary['best_val_accuracy']:.3f}"
+    )
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    import json
+
+    from aqua_sim.rrcommnet import data as rdata
+    from aqua_sim.rrcommnet import evaluate as reval
+    from aqua_sim.rrcommnet import runtime
+    from aqua_sim.rrcommnet.train import check_classes, load_checkpoint, model_from_checkpoint
+
+    try:
+        runtime.tune_glibc_malloc()
+        dataset = rdata.open_dataset(args.data)
+        records = dataset.split(args.split)
+        device = runtime.pick_device(args.device)
+        amp = runtime.autocast_dtype(device, cpu_bf16=not args.fp32)
+        out = Path(args.out) if args.out else Path(args.checkpoint[0]).parent / f"eval_{args.split}"
+        results, used = {}, set()
+        for path in args.checkpoint:
+            ckpt = load_checkpoint(path)
+            check_classes(ckpt["class_names"], dataset, path)
+            model, classes = model_from_checkpoint(ckpt)
+            model = runtime.prepare_model(model, device, channels_last=device.type == "cpu")
+            name = Path(path).resolve().parent.name or "model"
+            while name in used:
+                name += "+"
+            used.add(name)
+            predictions = reval.evaluate_records(
+                model,
+                records,
+                classes=classes,
+                device=device,
+                amp_dtype=amp,
+                workers=args.workers,
+                progress=not args.no_progress,
+            )
+            summary = reval.summarize(predictions, classes)
+            summary["checkpoint"], summary["split"] = str(path), args.split
+            reval.write_report(summary, out / name, name=name)
+            results[name] = summary
+            o = summary["overall"]
+            print(
+                f"{name}: accuracy {100 * o['accuracy']:.2f}%, recognition probability "
+                f"{o['recognition_probability']:.3f}, top-3 {100 * o['top3_accuracy']:.2f}%, "
+                f"{o['inference_time_s']:.3f} s per clip on {o['clips']} {args.split} clips"
+            )
+        table = reval.table_iii(results)
+        (out / "table.md").write_text(table)
+        (out / "summary.json").write_text(
+            json.dumps(
+                {
+                    n: {"overall": r["overall"], "checkpoint": r["checkpoint"]}
+                    for n, r in results.items()
+                },
+                indent=2,
+            )
+            + "\n"
+        )
+    except (OSError, ValueError) as exc:
+        return _user_error(exc)
+    print(table, end="")
+    print(f"report in {out}")
+    return 0
+
+
+def _predict(args: argparse.Namespace) -> int:
+    import numpy as np
+    import torch
+
+    from aqua_sim.rrcommnet import data as rdata
+    from aqua_sim.rrcommnet import evaluate as reval
+    from aqua_sim.rrcommnet import runtime
+    from aqua_sim.rrcommnet.train import load_checkpoint, model_from_checkpoint
+
+    try:
+        clip = Path(args.clip)
+        if not clip.is_file():
+            raise FileNotFoundError(f"clip not found: {clip}")
+        model, classes = model_from_checkpoint(load_checkpoint(args.checkpoint))
+        device = runtime.pick_device(args.device)
+        model = runtime.prepare_model(model, device, channels_last=device.type == "cpu")
+        frames = rdata.decode_all_frames(clip, crop_px=model.config.crop_px)
+        probs, seconds, windows = reval.predict_frames(
+            model,
+            torch.from_numpy(frames),
+            classes=classes,
+            device=device,
+            amp_dtype=runtime.autocast_dtype(device, cpu_bf16=not args.fp32),
+        )
+    except (OSError, ValueError) as exc:
+        return _user_error(exc)
+    order = np.argsort(probs.numpy())[::-1]
+    print(f"{classes[order[0]]} {float(probs[order[0]]):.3f}")
+    for i in order[1 : max(1, args.top)]:
+        print(f"  {classes[i]} {float(probs[i]):.3f}")
+    print(f"({windows} window(s), {seconds:.2f} s)", file=sys.stderr)
+    return 0

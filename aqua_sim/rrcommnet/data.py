@@ -1,0 +1,471 @@
+"""Read a generated gesture dataset, decode its clips and turn them into network inputs.
+
+The layout is the one ``generate.py`` writes (see the dataset issue): ``dataset.json``,
+``classInd.txt`` ("1 BATTERY_LOW", 1-based), ``annotations/{split}.txt``
+("train/NN_CLASS/<clip>.mp4 <label_id>", 0-based) and ``{split}/metadata.jsonl`` (file_name
+relative to the split folder, label, label_id, condition, frames, ...). Both lists are read and
+must agree, so a half-written or hand-edited dataset fails here with the file named, not later.
+
+Clips are decoded with PyAV, straight to a small working size (short side
+``crop_px / 0.875``, e.g. 128 px for 112 px crops, as the 3D-CNN recipes resize before
+cropping), which keeps decoding cheap enough for DataLoader workers on a CPU. Transforms are
+pure functions on ``[T, 3, H, W]`` float tensors plus thin callable classes that hold their
+parameters. Randomness is a function of ``(seed, epoch, clip index)`` only, so an epoch draws
+the same windows, crops and flips whatever the number of workers or a resume.
+
+Horizontal flips: a mirror image turns "yaw left" into "yaw right", so a flip is applied only
+to a message that is mirror-safe (its mirror image is the same message: ``YES``, ``NO``,
+``ASCEND``, ``DESCEND``) or that has a mirror partner in the class list (``*_LEFT`` <->
+``*_RIGHT``, the label is swapped). Every other message is taken to be direction-sensitive
+(``COLLECT_DATA``, ``FOLLOW_ME``, ``DANGER`` turn one way) and is never flipped in training; at
+test time the flipped half of the 10 crops has its scores permuted through the same partner
+map (see ``mirror_permutation``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import av
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch.utils.data import Dataset, Sampler
+
+# Kinetics models of 3D-ResNets-PyTorch take pixels in [0, 255] minus this mean, no std
+# division; the same convention keeps pretrained weights usable and is harmless from scratch.
+PIXEL_MEAN = (114.7748, 107.7354, 99.4750)
+PIXEL_STD = (1.0, 1.0, 1.0)
+CROP_SCALES = (1.0, 0.875, 0.75, 0.66)  # of the short side (Wang et al.'s multi-scale crop)
+TEST_RESIZE_RATIO = 0.875  # crop_px / working short side, e.g. 112 / 128
+MIRROR_SAFE_MESSAGES = frozenset({"YES", "NO", "ASCEND", "DESCEND"})
+SPLITS = ("train", "test")
+
+
+class DatasetError(ValueError):
+    """The dataset on disk is missing, inconsistent or unreadable; the message names the file."""
+
+
+class VideoDecodeError(DatasetError):
+    """A clip cannot be decoded or has fewer frames than its metadata says."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ClipRecord:
+    """One labelled clip of a split, as the annotation list and metadata describe it."""
+
+    path: Path  # absolute path of the MP4
+    rel_path: str  # as in annotations/{split}.txt, e.g. "train/03_DANGER/x.mp4"
+    label_id: int  # 0-based
+    label: str
+    condition: str
+    frames: int
+
+
+@dataclasses.dataclass(frozen=True)
+class GestureDataset:
+    """A generated dataset: its classes (in classInd.txt order) and dataset.json."""
+
+    root: Path
+    classes: tuple[str, ...]
+    info: dict
+
+    def split(self, name: str) -> list[ClipRecord]:
+        return read_split(self.root, name, self.classes)
+
+
+def open_dataset(root: str | Path) -> GestureDataset:
+    """Check that ``root`` is a generated dataset and read its class list."""
+    root = Path(root)
+    if not root.is_dir():
+        raise DatasetError(f"dataset folder not found: {root}")
+    info_path = root / "dataset.json"
+    if not info_path.is_file():
+        raise DatasetError(f"{info_path} is missing: {root} is not a dataset made by generate.py")
+    try:
+        info = json.loads(info_path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise DatasetError(f"cannot read {info_path}: {exc}") from exc
+    if not isinstance(info, dict):
+        raise DatasetError(f"{info_path} must hold a JSON object")
+    classes = read_class_index(root / "classInd.txt")
+    listed = info.get("classes")  # names, or objects with a "label" (generate.py writes those)
+    if isinstance(listed, list) and listed:
+        labels = tuple(c.get("label") if isinstance(c, dict) else c for c in listed)
+        if labels != classes:
+            raise DatasetError(
+                f"classes in {info_path} {list(labels)} differ from "
+                f"{root / 'classInd.txt'} {list(classes)}"
+            )
+    return GestureDataset(root=root, classes=classes, info=info)
+
+
+def read_class_index(path: Path) -> tuple[str, ...]:
+    """``classInd.txt``: lines "1 NAME" ... numbered from 1 without gaps."""
+    if not path.is_file():
+        raise DatasetError(f"{path} is missing")
+    names = []
+    for line_no, line in enumerate(path.read_text().splitlines(), 1):
+        if not line.strip():
+            continue
+        parts = line.split()
+        if len(parts) != 2 or not parts[0].isdigit() or int(parts[0]) != len(names) + 1:
+            raise DatasetError(f"{path}:{line_no}: expected '{len(names) + 1} NAME', got {line!r}")
+        names.append(parts[1])
+    if len(names) < 2:
+        raise DatasetError(f"{path} lists {len(names)} classes; at least 2 are needed")
+    if len(set(names)) != len(names):
+        raise DatasetError(f"{path} lists a class twice")
+    return tuple(names)
+
+
+def read_split(root: Path, split: str, classes: Sequence[str]) -> list[ClipRecord]:
+    """Join ``annotations/{split}.txt`` with ``{split}/metadata.jsonl``; they must agree."""
+    if split not in SPLITS:
+        raise ValueError(f"split must be one of {SPLITS}, got {split!r}")
+    ann_path = root / "annotations" / f"{split}.txt"
+    meta_path = root / split / "metadata.jsonl"
+    for p in (ann_path, meta_path):
+        if not p.is_file():
+            raise DatasetError(f"{p} is missing")
+    annotations: dict[str, int] = {}
+    for line_no, line in enumerate(ann_path.read_text().splitlines(), 1):
+        if not line.strip():
+            continue
+        parts = line.rsplit(maxsplit=1)
+        if len(parts) != 2 or not parts[1].lstrip("-").isdigit():
+            raise DatasetError(f"{ann_path}:{line_no}: expected '<path> <label_id>', got {line!r}")
+        annotations[parts[0]] = int(parts[1])
+
+    records = []
+    for line_no, line in enumerate(meta_path.read_text().splitlines(), 1):
+        if not line.strip():
+            continue
+        where = f"{meta_path}:{line_no}"
+        try:
+            entry = json.loads(line)
+            file_name, label_id = str(entry["file_name"]), int(entry["label_id"])
+            label, frames = str(entry["label"]), int(entry["frames"])
+            condition = str(entry.get("condition", ""))
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as exc:
+            raise DatasetError(f"{where}: bad metadata line ({exc})") from exc
+        rel_path = f"{split}/{file_name}"
+        if not 0 <= label_id < len(classes) or classes[label_id] != label:
+            raise DatasetError(
+                f"{where}: label {label!r} / label_id {label_id} disagree with classInd.txt"
+            )
+        if annotations.pop(rel_path, None) != label_id:
+            raise DatasetError(f"{where}: {rel_path} with label_id {label_id} is not in {ann_path}")
+        if frames < 1:
+            raise DatasetError(f"{where}: frames must be positive, got {frames}")
+        path = root / rel_path
+        if not path.is_file():
+            raise DatasetError(f"{path} is listed in {meta_path} but missing")
+        records.append(ClipRecord(path, rel_path, label_id, label, condition, frames))
+    if annotations:
+        extra = next(iter(annotations))
+        raise DatasetError(
+            f"{ann_path} lists {len(annotations)} clips not in {meta_path}, e.g. {extra}"
+        )
+    if not records:
+        raise DatasetError(f"{meta_path} lists no clips")
+    return records
+
+
+# ---------------------------------------------------------------------------------------------
+# Decoding.
+
+
+def working_size(width: int, height: int, crop_px: int) -> tuple[int, int]:
+    """Frame size (w, h) to decode to: short side ``crop_px / 0.875``, aspect kept, capped."""
+    short = min(width, height)
+    target = min(short, int(round(crop_px / TEST_RESIZE_RATIO)))
+    scale = target / short
+    return max(crop_px, int(round(width * scale))), max(crop_px, int(round(height * scale)))
+
+
+def decode_all_frames(path: Path, *, crop_px: int) -> np.ndarray:
+    """Every frame of ``path`` at working size, uint8 ``[n, h, w, 3]`` (clips without metadata)."""
+    return decode_frames(path, None, crop_px=crop_px)
+
+
+def decode_frames(path: Path, indices: np.ndarray | None, *, crop_px: int) -> np.ndarray:
+    """Frames ``indices`` of ``path`` (any order, repeats; None: all), uint8 ``[n, h, w, 3]``.
+
+    Decodes sequentially up to the last index needed (clips are one GOP long, so seeking would
+    not help), resizing each kept frame in libswscale to the working size.
+    """
+    if indices is not None:
+        indices = np.asarray(indices, dtype=np.int64)
+    wanted = None if indices is None else set(indices.tolist())
+    last = None if indices is None else int(indices.max())
+    kept: dict[int, np.ndarray] = {}
+    decoded = 0
+    try:
+        with av.open(str(path)) as container:
+            if not container.streams.video:
+                raise VideoDecodeError(f"{path} has no video stream")
+            stream = container.streams.video[0]
+            stream.thread_count = 1  # one DataLoader worker per core already
+            size = None
+            for i, frame in enumerate(container.decode(stream)):
+                decoded = i + 1
+                if size is None:
+                    size = working_size(frame.width, frame.height, crop_px)
+                if wanted is None or i in wanted:
+                    kept[i] = frame.to_ndarray(format="rgb24", width=size[0], height=size[1])
+                if last is not None and i >= last:
+                    break
+    except av.FFmpegError as exc:
+        raise VideoDecodeError(f"cannot decode {path}: {exc}") from exc
+    if indices is None:
+        if not kept:
+            raise VideoDecodeError(f"{path} holds no decodable frame")
+        return np.stack([kept[i] for i in range(decoded)])
+    if last not in kept:
+        raise VideoDecodeError(
+            f"{path} decodes to {decoded} frames, frame {last} needed (metadata says more)"
+        )
+    return np.stack([kept[i] for i in indices.tolist()])
+
+
+def training_window(clip_frames: int, *, num_frames: int, frame_step: int, rng) -> np.ndarray:
+    """A random window of ``num_frames * frame_step`` source frames, every ``frame_step``-th.
+
+    Clips shorter than the window loop (frame indices wrap around), as the clip is one gesture.
+    """
+    span = num_frames * frame_step
+    start = int(rng.integers(0, max(clip_frames - span, 0) + 1))
+    return (start + np.arange(0, span, frame_step)) % clip_frames
+
+
+def test_chunks(clip_frames: int, *, num_frames: int, frame_step: int) -> list[np.ndarray]:
+    """The whole clip as consecutive windows; the last is aligned to the clip's end.
+
+    A clip shorter than one window gives one looped window.
+    """
+    span = num_frames * frame_step
+    if clip_frames <= span:
+        return [np.arange(0, span, frame_step) % clip_frames]
+    starts = list(range(0, clip_frames - span + 1, span))
+    if starts[-1] + span < clip_frames:
+        starts.append(clip_frames - span)
+    return [s + np.arange(0, span, frame_step) for s in starts]
+
+
+# ---------------------------------------------------------------------------------------------
+# Transforms: pure functions on [T, 3, H, W] float tensors.
+
+
+def to_tensor(frames: np.ndarray | torch.Tensor) -> torch.Tensor:
+    """uint8 ``[T, H, W, 3]`` -> float32 ``[T, 3, H, W]`` in [0, 255]."""
+    frames = torch.as_tensor(frames)
+    return frames.permute(0, 3, 1, 2).float()
+
+
+def crop(clip: torch.Tensor, *, top: int, left: int, size: int) -> torch.Tensor:
+    return clip[..., top : top + size, left : left + size]
+
+
+def resize(clip: torch.Tensor, *, size_px: int) -> torch.Tensor:
+    """Square resize of every frame (bilinear, antialiased when shrinking)."""
+    if clip.shape[-2:] == (size_px, size_px):
+        return clip
+    return F.interpolate(
+        clip, size=(size_px, size_px), mode="bilinear", antialias=True, align_corners=False
+    )
+
+
+def hflip(clip: torch.Tensor) -> torch.Tensor:
+    return clip.flip(-1)
+
+
+def normalize(clip: torch.Tensor, *, mean=PIXEL_MEAN, std=PIXEL_STD) -> torch.Tensor:
+    m = torch.tensor(mean, dtype=clip.dtype).view(3, 1, 1)
+    s = torch.tensor(std, dtype=clip.dtype).view(3, 1, 1)
+    return (clip - m) / s
+
+
+def multiscale_crop_box(
+    height: int, width: int, *, scales=CROP_SCALES, rng
+) -> tuple[int, int, int]:
+    """(top, left, size) of a square crop: side a random scale of the short side, random place."""
+    size = max(1, int(round(min(height, width) * float(rng.choice(scales)))))
+    top = int(rng.integers(0, height - size + 1))
+    left = int(rng.integers(0, width - size + 1))
+    return top, left, size
+
+
+def five_crop_boxes(height: int, width: int, *, size: int) -> list[tuple[int, int]]:
+    """(top, left) of the four corner crops and the centre crop."""
+    if size > min(height, width):
+        raise ValueError(f"crop {size} px does not fit a {width}x{height} frame")
+    bottom, right = height - size, width - size
+    return [(0, 0), (0, right), (bottom, 0), (bottom, right), (bottom // 2, right // 2)]
+
+
+def ten_crop(clip: torch.Tensor, *, size: int) -> torch.Tensor:
+    """``[T, 3, H, W]`` -> ``[10, T, 3, size, size]``: corners + centre, then the same flipped."""
+    boxes = five_crop_boxes(*clip.shape[-2:], size=size)
+    crops = [crop(clip, top=top, left=left, size=size) for top, left in boxes]
+    stacked = torch.stack(crops)
+    return torch.cat([stacked, hflip(stacked)])
+
+
+class TrainTransform:
+    """Multi-scale random crop, resize to ``crop_px``, optional flip, normalise."""
+
+    def __init__(self, *, crop_px: int, scales=CROP_SCALES):
+        self.crop_px, self.scales = crop_px, tuple(scales)
+
+    def __call__(self, frames: np.ndarray, *, rng, flip: bool) -> torch.Tensor:
+        clip = to_tensor(frames)
+        top, left, size = multiscale_crop_box(*clip.shape[-2:], scales=self.scales, rng=rng)
+        clip = resize(crop(clip, top=top, left=left, size=size), size_px=self.crop_px)
+        return normalize(hflip(clip) if flip else clip)
+
+
+class CenterCropTransform:
+    """Centre crop of ``crop_px`` from the working-size frames, normalised (validation)."""
+
+    def __init__(self, *, crop_px: int):
+        self.crop_px = crop_px
+
+    def __call__(self, frames: np.ndarray | torch.Tensor) -> torch.Tensor:
+        clip = to_tensor(frames)
+        top, left = five_crop_boxes(*clip.shape[-2:], size=self.crop_px)[4]
+        return normalize(crop(clip, top=top, left=left, size=self.crop_px))
+
+
+class TenCropTransform:
+    """The paper's test input: 10 crops of ``crop_px``, normalised, ``[10, T, 3, s, s]``."""
+
+    def __init__(self, *, crop_px: int):
+        self.crop_px = crop_px
+
+    def __call__(self, frames: np.ndarray | torch.Tensor) -> torch.Tensor:
+        return normalize(ten_crop(to_tensor(frames), size=self.crop_px))
+
+
+# ---------------------------------------------------------------------------------------------
+# Mirror handling.
+
+
+def mirror_partners(
+    classes: Sequence[str], *, mirror_safe=MIRROR_SAFE_MESSAGES
+) -> list[int | None]:
+    """For each class: the class its mirror image shows (itself or a partner), or None."""
+    index = {name: i for i, name in enumerate(classes)}
+    partners: list[int | None] = []
+    for i, name in enumerate(classes):
+        swapped = "_".join({"LEFT": "RIGHT", "RIGHT": "LEFT"}.get(t, t) for t in name.split("_"))
+        if name in mirror_safe:
+            partners.append(i)
+        elif swapped != name and swapped in index:
+            partners.append(index[swapped])
+        else:
+            partners.append(None)
+    return partners
+
+
+def mirror_permutation(classes: Sequence[str]) -> list[int]:
+    """Score permutation for flipped crops: scores of a mirror image credit the partner class.
+
+    Classes without a partner (direction-sensitive, never flipped in training) map to
+    themselves, so for a class list without left/right pairs this is the identity and the
+    10-crop protocol is exactly the paper's.
+    """
+    return [i if p is None else p for i, p in enumerate(mirror_partners(classes))]
+
+
+# ---------------------------------------------------------------------------------------------
+# Datasets and sampler.
+
+
+class EpochSampler(Sampler):
+    """Yields ``(epoch, index)`` keys in an order drawn from ``(seed, epoch)``; set the epoch."""
+
+    def __init__(self, size: int, *, seed: int, shuffle: bool = True):
+        self.size, self.seed, self.shuffle, self.epoch = size, seed, shuffle, 0
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def __len__(self) -> int:
+        return self.size
+
+    def __iter__(self):
+        order = np.arange(self.size)
+        if self.shuffle:
+            order = np.random.default_rng([self.seed, self.epoch, 0]).permutation(self.size)
+        return iter([(self.epoch, int(i)) for i in order])
+
+
+class TrainClips(Dataset):
+    """Training samples: a random window, multi-scale crop and mirror-aware flip per clip."""
+
+    def __init__(
+        self,
+        records: Sequence[ClipRecord],
+        classes: Sequence[str],
+        *,
+        num_frames: int,
+        frame_step: int,
+        crop_px: int,
+        seed: int,
+        flip: bool = True,
+    ):
+        self.records = list(records)
+        self.num_frames, self.frame_step, self.crop_px, self.seed = (
+            num_frames,
+            frame_step,
+            crop_px,
+            seed,
+        )
+        self.partners = mirror_partners(classes) if flip else [None] * len(classes)
+        self.transform = TrainTransform(crop_px=crop_px)
+
+    def __len__(self) -> int:
+        return len(self.records)
+
+    def __getitem__(self, key: tuple[int, int]) -> tuple[torch.Tensor, int]:
+        epoch, index = key
+        record = self.records[index]
+        rng = np.random.default_rng([self.seed, epoch, index, 1])
+        indices = training_window(
+            record.frames, num_frames=self.num_frames, frame_step=self.frame_step, rng=rng
+        )
+        frames = decode_frames(record.path, indices, crop_px=self.crop_px)
+        partner = self.partners[record.label_id]
+        flip = partner is not None and bool(rng.random() < 0.5)
+        label = partner if flip else record.label_id
+        return self.transform(frames, rng=rng, flip=flip), label
+
+
+class WholeClips(Dataset):
+    """Evaluation samples: every frame of a clip at working size, uint8 ``[n, h, w, 3]``."""
+
+    def __init__(self, records: Sequence[ClipRecord], *, crop_px: int):
+        self.records, self.crop_px = list(records), crop_px
+
+    def __len__(self) -> int:
+        return len(self.records)
+
+    def __getitem__(self, index: int) -> tuple[torch.Tensor, int, int]:
+        record = self.records[index]
+        frames = decode_frames(record.path, np.arange(record.frames), crop_px=self.crop_px)
+        return torch.from_numpy(frames), record.label_id, index
+
+
+def worker_init(_worker_id: int) -> None:
+    """One thread per DataLoader worker: the workers share the cores with the training step."""
+    torch.set_num_threads(1)
+
+
+def num_chunks(clip_frames: int, *, num_frames: int, frame_step: int) -> int:
+    span = num_frames * frame_step
+    return 1 if clip_frames <= span else math.ceil(clip_frames / span)

@@ -1,0 +1,234 @@
+"""The paper's test protocol and metrics: whole clips, 10 crops per window, averaged scores.
+
+Each clip is cut into consecutive windows of the model's length (``data.test_chunks``); each
+window is scored in 10 crops (four corners, centre, and the same flipped); scores are averaged
+over crops and windows, then a softmax gives the message probabilities. Flipped crops credit
+the mirror partner of a left/right message pair (``data.mirror_permutation``; the identity when
+the class list has no such pairs).
+
+Metrics, per message and overall, as in Enan et al.: recognition accuracy, recognition
+probability (mean softmax probability of the true message) and inference time per clip (wall
+time of the 10-crop protocol on decoded frames: crops, forward passes, averaging; decoding is
+excluded); plus top-3 accuracy and the confusion matrix (JSON and PNG). ``table_iii`` lays the
+figures out like the paper's Table III, one row per message.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import DataLoader
+
+from aqua_sim.rrcommnet import data as rdata
+from aqua_sim.rrcommnet import runtime
+from aqua_sim.rrcommnet.model import RRCommNet
+
+
+@dataclasses.dataclass(frozen=True)
+class ClipPrediction:
+    rel_path: str
+    label_id: int
+    probabilities: tuple[float, ...]
+    inference_time_s: float
+    windows: int
+
+    @property
+    def predicted(self) -> int:
+        return int(np.argmax(self.probabilities))
+
+
+@torch.no_grad()
+def predict_frames(
+    model: RRCommNet, frames: torch.Tensor, *, classes, device=None, amp_dtype=None
+) -> tuple[torch.Tensor, float, int]:
+    """Message probabilities of one decoded clip (uint8 ``[n, h, w, 3]`` at working size).
+
+    Returns (probabilities [num_classes], inference time in s, number of windows).
+    """
+    device = device or torch.device("cpu")
+    config = model.config
+    transform = rdata.TenCropTransform(crop_px=config.crop_px)
+    perm = torch.tensor(rdata.mirror_permutation(classes), device=device)
+    model.eval()
+    t0 = time.perf_counter()
+    windows = rdata.test_chunks(
+        len(frames), num_frames=config.num_frames, frame_step=config.frame_step
+    )
+    total = torch.zeros(config.num_classes, device=device)
+    for indices in windows:
+        batch = transform(frames[torch.from_numpy(indices)]).to(device)  # [10, T, 3, s, s]
+        with runtime.autocast(device, amp_dtype):
+            scores = model(batch).float()
+        scores = torch.cat([scores[:5], scores[5:][:, perm]])
+        total += scores.mean(0)
+    probabilities = torch.softmax(total / len(windows), dim=0).cpu()
+    return probabilities, time.perf_counter() - t0, len(windows)
+
+
+def evaluate_records(
+    model: RRCommNet,
+    records,
+    *,
+    classes,
+    device=None,
+    amp_dtype=None,
+    workers: int = 0,
+    progress: bool = True,
+) -> list[ClipPrediction]:
+    """Run the protocol over ``records``. ``workers=0`` decodes in this process, so the
+    inference times are not disturbed by decoding running beside them."""
+    from tqdm import tqdm
+
+    loader = DataLoader(
+        rdata.WholeClips(records, crop_px=model.config.crop_px),
+        batch_size=None,
+        num_workers=workers,
+        worker_init_fn=rdata.worker_init,
+    )
+    predictions = []
+    for frames, label, index in tqdm(loader, desc="evaluate", unit="clip", disable=not progress):
+        probs, seconds, windows = predict_frames(
+            model, frames, classes=classes, device=device, amp_dtype=amp_dtype
+        )
+        predictions.append(
+            ClipPrediction(
+                records[index].rel_path, int(label), tuple(probs.tolist()), seconds, windows
+            )
+        )
+    return predictions
+
+
+def summarize(predictions: list[ClipPrediction], classes) -> dict:
+    """Per-message and overall metrics plus the confusion matrix (rows true, columns predicted)."""
+    n = len(classes)
+    matrix = np.zeros((n, n), dtype=int)
+    for p in predictions:
+        matrix[p.label_id, p.predicted] += 1
+
+    def stats(subset: list[ClipPrediction]) -> dict:
+        if not subset:
+            return {
+                "clips": 0,
+                "accuracy": None,
+                "recognition_probability": None,
+                "top3_accuracy": None,
+                "inference_time_s": None,
+            }
+        top3 = [p.label_id in np.argsort(p.probabilities)[::-1][:3] for p in subset]
+        return {
+            "clips": len(subset),
+            "accuracy": float(np.mean([p.predicted == p.label_id for p in subset])),
+            "recognition_probability": float(
+                np.mean([p.probabilities[p.label_id] for p in subset])
+            ),
+            "top3_accuracy": float(np.mean(top3)),
+            "inference_time_s": float(np.mean([p.inference_time_s for p in subset])),
+        }
+
+    per_message = {
+        name: stats([p for p in predictions if p.label_id == i]) for i, name in enumerate(classes)
+    }
+    return {
+        "classes": list(classes),
+        "overall": stats(predictions),
+        "per_message": per_message,
+        "confusion_matrix": matrix.tolist(),
+        "clips": [dataclasses.asdict(p) | {"predicted": p.predicted} for p in predictions],
+    }
+
+
+def _fmt(value, scale=1.0, digits=2) -> str:
+    return "-" if value is None else f"{value * scale:.{digits}f}"
+
+
+def table_iii(results: dict[str, dict]) -> str:
+    """Markdown table like the paper's Table III: per message, accuracy (%), recognition
+    probability and inference time (s) for each model in ``results`` (name -> summary)."""
+    names = list(results)
+    classes = results[names[0]]["classes"]
+    header = ["Message"]
+    for name in names:
+        header += [f"{name} accuracy (%)", f"{name} probability", f"{name} time (s)"]
+    lines = [
+        "| " + " | ".join(header) + " |",
+        "|" + "|".join([":---"] + ["---:"] * (len(header) - 1)) + "|",
+    ]
+    rows = [(c, [results[m]["per_message"][c] for m in names]) for c in classes]
+    rows.append(("**Overall**", [results[m]["overall"] for m in names]))
+    for label, cells in rows:
+        values = [label]
+        for s in cells:
+            values += [
+                _fmt(s["accuracy"], 100),
+                _fmt(s["recognition_probability"], 1, 3),
+                _fmt(s["inference_time_s"], 1, 3),
+            ]
+        lines.append("| " + " | ".join(values) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def save_confusion_png(matrix, classes, path: Path, *, title: str) -> None:
+    """Row-normalised confusion matrix with counts, true message down, predicted across."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    counts = np.asarray(matrix)
+    rows = counts.sum(1, keepdims=True)
+    share = np.divide(counts, rows, out=np.zeros_like(counts, dtype=float), where=rows > 0)
+    size = 2.0 + 0.45 * len(classes)
+    fig, ax = plt.subplots(figsize=(size + 1.5, size))
+    image = ax.imshow(share, cmap="Blues", vmin=0.0, vmax=1.0)
+    ax.set_xticks(range(len(classes)), classes, rotation=60, ha="right", fontsize=8)
+    ax.set_yticks(range(len(classes)), classes, fontsize=8)
+    ax.set_xlabel("predicted message")
+    ax.set_ylabel("true message")
+    ax.set_title(title, fontsize=10)
+    for i in range(len(classes)):
+        for j in range(len(classes)):
+            if counts[i, j]:
+                ax.text(
+                    j,
+                    i,
+                    str(counts[i, j]),
+                    ha="center",
+                    va="center",
+                    fontsize=7,
+                    color="white" if share[i, j] > 0.5 else "black",
+                )
+    fig.colorbar(image, ax=ax, fraction=0.046, pad=0.04, label="share of the true message's clips")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def write_report(summary: dict, out: Path, *, name: str) -> None:
+    """``metrics.json``, ``confusion.json`` and ``confusion.png`` of one model under ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (out / "confusion.json").write_text(
+        json.dumps(
+            {
+                "classes": summary["classes"],
+                "rows": "true message",
+                "columns": "predicted message",
+                "matrix": summary["confusion_matrix"],
+            },
+            indent=2,
+        )
+        + "\n"
+    )
+    acc = summary["overall"]["accuracy"]
+    save_confusion_png(
+        summary["confusion_matrix"],
+        summary["classes"],
+        out / "confusion.png",
+        title=f"{name}: accuracy {_fmt(acc, 100, 1)}% on {summary['overall']['clips']} clips",
+    )

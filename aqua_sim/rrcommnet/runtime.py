@@ -1,0 +1,80 @@
+"""Where and how the network runs: device, mixed precision, memory layout, glibc's allocator.
+
+Measured on a 2-core AVX-512 CPU (BENCHMARKS.md): channels-last 3D plus bfloat16 autocast is
+2-3x faster than fp32; glibc returning freed activation memory to the OS with ``munmap`` and
+faulting it back in on the next step costs up to half the step time, which
+``tune_glibc_malloc`` avoids. On CUDA, autocast runs bfloat16 where the GPU supports it, else
+float16 with a gradient scaler.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import ctypes.util
+import os
+
+import torch
+
+# mallopt(3) parameters and values: never serve big blocks with mmap, never trim the heap top.
+_M_TRIM_THRESHOLD = -1
+_M_MMAP_MAX = -4
+_TRIM_THRESHOLD_BYTES = 2**31 - 1  # mallopt takes an int; 2 GiB of slack is never reached per step
+_malloc_tuned = False
+
+
+def tune_glibc_malloc() -> bool:
+    """Keep freed memory in the heap (as ``MALLOC_MMAP_MAX_=0 MALLOC_TRIM_THRESHOLD_=...``).
+
+    Called at run time through ``mallopt``, so no re-exec with environment variables is needed;
+    DataLoader workers forked afterwards inherit it. Costs resident memory (about +40% at the
+    full model's size). Returns False where glibc is not the allocator (nothing changes).
+    """
+    global _malloc_tuned
+    if _malloc_tuned:
+        return True
+    if os.environ.get("AQUA_SIM_NO_MALLOC_TUNING"):
+        return False
+    name = ctypes.util.find_library("c")
+    try:
+        libc = ctypes.CDLL(name or "libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return False
+    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
+    _malloc_tuned = bool(mallopt(_M_MMAP_MAX, 0)) and bool(
+        mallopt(_M_TRIM_THRESHOLD, _TRIM_THRESHOLD_BYTES)
+    )
+    return _malloc_tuned
+
+
+def pick_device(requested: str = "auto") -> torch.device:
+    """``auto`` is CUDA when present, else the CPU; ``cpu`` / ``cuda`` / ``cuda:N`` as given."""
+    if requested == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    device = torch.device(requested)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError("--device cuda asked for, but torch sees no CUDA device")
+    return device
+
+
+def autocast_dtype(device: torch.device, *, cpu_bf16: bool) -> torch.dtype | None:
+    """The autocast dtype, or None for plain fp32: always mixed precision on CUDA."""
+    if device.type == "cuda":
+        return torch.bfloat16 if torch.cuda.is_bf16_supported() else torch.float16
+    return torch.bfloat16 if cpu_bf16 else None
+
+
+def autocast(device: torch.device, dtype: torch.dtype | None):
+    if dtype is None:
+        return contextlib.nullcontext()
+    return torch.autocast(device_type=device.type, dtype=dtype)
+
+
+def prepare_model(
+    model: torch.nn.Module, device: torch.device, *, channels_last: bool
+) -> torch.nn.Module:
+    model = model.to(device)
+    if channels_last:
+        model = model.to(memory_format=torch.channels_last_3d)
+    return model

@@ -1,0 +1,480 @@
+"""Train RRCommNet on a generated dataset: seeded, checkpointed every epoch, resumable.
+
+A run lives in one folder: ``last.pt`` (model, optimizer, scheduler, epoch, config, class
+names, metrics history), ``best.pt`` (weights of the epoch with the best validation accuracy),
+``metrics.jsonl`` (one line per epoch) and ``options.json``. Every file is written under a
+temporary name and renamed, so a run killed at any moment leaves the last complete epoch, and
+``resume=True`` continues from it. All randomness of an epoch (order, windows, crops, flips,
+dropout, BERT masks) is drawn from ``(seed, epoch)``, so a resumed run equals an uninterrupted
+one.
+
+Validation picks the best checkpoint. By default it holds out ``val_conditions`` whole water
+conditions of the training split (the test split stays unseen, as in the paper's protocol);
+``val="test"`` validates on the test split instead, which makes the test figures optimistic.
+It scores the centre crop of every consecutive window of a clip (cheaper than the 10 crops
+of ``evaluate``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch.utils.data import DataLoader
+from tqdm import tqdm
+
+from aqua_sim.rrcommnet import data as rdata
+from aqua_sim.rrcommnet import runtime
+from aqua_sim.rrcommnet.model import (
+    DEFAULT_CPU_VARIANT,
+    RRCommNet,
+    RRCommNetConfig,
+    build_rrcommnet,
+    get_config,
+    load_pretrained_backbone,
+)
+
+CHECKPOINT_FORMAT = "aqua-sim-rrcommnet/1"
+# Options that define the run: a resume must not change them (it would not continue the run).
+_RUN_DEFINING = (
+    "model",
+    "batch_size",
+    "accum_steps",
+    "lr",
+    "weight_decay",
+    "warmup_frac",
+    "seed",
+    "val",
+    "val_conditions",
+    "flip",
+    "bf16",
+    "model_overrides",
+)
+
+
+@dataclasses.dataclass
+class TrainOptions:
+    """What ``aqua-sim train`` takes; stored in every checkpoint."""
+
+    data: str
+    out: str
+    model: str = DEFAULT_CPU_VARIANT
+    epochs: int = 30
+    batch_size: int = 8
+    accum_steps: int = 1  # optimizer step every accum_steps batches (effective batch grows)
+    lr: float = 1e-4
+    weight_decay: float = 0.01
+    warmup_frac: float = 0.05  # linear warm-up over this fraction of all steps, then cosine
+    seed: int = 0
+    val: str = "heldout"  # "heldout" (val_conditions training conditions), "test" or "none"
+    val_conditions: int = 2
+    flip: bool = True
+    bf16: bool = True  # CPU only: bfloat16 autocast (CUDA always uses mixed precision)
+    channels_last: bool = True
+    device: str = "auto"
+    workers: int = 1
+    pretrained: str | None = None
+    resume: bool = False
+    stop_after: int | None = None  # end this invocation after that epoch (resume later)
+    progress: bool = True
+    model_overrides: dict = dataclasses.field(default_factory=dict)  # RRCommNetConfig fields
+
+    def validate(self) -> None:
+        checks = [
+            (self.epochs >= 1, f"--epochs must be at least 1, got {self.epochs}"),
+            (self.batch_size >= 1, f"--batch must be at least 1, got {self.batch_size}"),
+            (self.accum_steps >= 1, f"--accum must be at least 1, got {self.accum_steps}"),
+            (self.lr > 0, f"--lr must be positive, got {self.lr}"),
+            (self.workers >= 0, f"--workers must be non-negative, got {self.workers}"),
+            (
+                self.val in ("heldout", "test", "none"),
+                f"--val must be heldout, test or none, got {self.val!r}",
+            ),
+            (
+                0.0 <= self.warmup_frac < 1.0,
+                f"warmup_frac must lie in [0, 1), got {self.warmup_frac}",
+            ),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise ValueError(message)
+
+
+# ---------------------------------------------------------------------------------------------
+# Checkpoints.
+
+
+def atomic_torch_save(obj, path: Path) -> None:
+    """``torch.save`` to a temporary file in the same folder, fsync, then ``os.replace``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            torch.save(obj, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def atomic_write_text(text: str, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def load_checkpoint(path: str | Path) -> dict:
+    """A checkpoint of this trainer (``last.pt`` or ``best.pt``), loaded with weights_only."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"checkpoint not found: {path}")
+    try:
+        ckpt = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:
+        raise ValueError(f"cannot read checkpoint {path}: {exc}") from exc
+    if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
+        raise ValueError(f"{path} is not an aqua-sim RRCommNet checkpoint")
+    return ckpt
+
+
+def model_from_checkpoint(ckpt: dict) -> tuple[RRCommNet, list[str]]:
+    """The trained network (eval mode, CPU) and its class names."""
+    config = RRCommNetConfig.from_dict(ckpt["config"])
+    model = build_rrcommnet(config=config)
+    model.load_state_dict(ckpt["model"])
+    return model.eval(), list(ckpt["class_names"])
+
+
+def check_classes(ckpt_classes, dataset: rdata.GestureDataset, ckpt_path) -> None:
+    """Refuse a dataset whose classes (names or order) differ from the checkpoint's."""
+    if list(ckpt_classes) != list(dataset.classes):
+        raise rdata.DatasetError(
+            f"classes of {dataset.root / 'classInd.txt'} {list(dataset.classes)} differ from those "
+            f"the checkpoint {ckpt_path} was trained on {list(ckpt_classes)}"
+        )
+
+
+# ---------------------------------------------------------------------------------------------
+# Data split and schedule.
+
+
+def split_train_val(dataset: rdata.GestureDataset, options: TrainOptions):
+    """Training records and validation records (maybe empty) as the options ask."""
+    train = dataset.split("train")
+    if options.val == "test":
+        return train, dataset.split("test")
+    if options.val == "none" or options.val_conditions == 0:
+        return train, []
+    conditions = sorted({r.condition for r in train})
+    if len(conditions) <= options.val_conditions:
+        raise rdata.DatasetError(
+            f"{dataset.root / 'train' / 'metadata.jsonl'} has {len(conditions)} training "
+            f"conditions; cannot hold out {options.val_conditions} for validation "
+            "(use --val test or --val none)"
+        )
+    rng = np.random.default_rng([options.seed, 7])
+    held = set(rng.choice(conditions, size=options.val_conditions, replace=False).tolist())
+    return [r for r in train if r.condition not in held], [r for r in train if r.condition in held]
+
+
+def warmup_cosine(total_steps: int, warmup_frac: float):
+    """LR multiplier per optimizer step: linear warm-up, then cosine decay to zero."""
+    warmup = max(1, int(round(total_steps * warmup_frac)))
+
+    def factor(step: int) -> float:
+        if step < warmup:
+            return (step + 1) / warmup
+        progress = min(1.0, (step - warmup) / max(1, total_steps - warmup))
+        return 0.5 * (1.0 + math.cos(math.pi * progress))
+
+    return factor
+
+
+def epoch_generator_seed(seed: int, epoch: int) -> int:
+    """Torch seed of one epoch (dropout, BERT masks), a pure function of the run seed."""
+    return int(np.random.SeedSequence([seed, epoch, 3]).generate_state(1)[0])
+
+
+# ---------------------------------------------------------------------------------------------
+# One epoch, validation.
+
+
+def train_one_epoch(
+    model,
+    loader,
+    optimizer,
+    scheduler,
+    *,
+    device,
+    amp_dtype,
+    scaler,
+    accum_steps: int,
+    progress: bool,
+    epoch: int,
+) -> dict:
+    """One pass over the loader; returns loss, accuracy and timing."""
+    model.train()
+    total_loss, correct, seen, steps, step_time_s = 0.0, 0, 0, 0, 0.0
+    num_batches = len(loader)
+    bar = tqdm(loader, desc=f"epoch {epoch}", unit="batch", disable=not progress, leave=False)
+    optimizer.zero_grad(set_to_none=True)
+    for i, (clips, labels) in enumerate(bar):
+        t0 = time.perf_counter()
+        clips, labels = clips.to(device, non_blocking=True), labels.to(device)
+        # Batches of a group count equally; the last group of an epoch may be short.
+        group = min(accum_steps, num_batches - (i // accum_steps) * accum_steps)
+        with runtime.autocast(device, amp_dtype):
+            logits = model(clips)
+            loss = F.cross_entropy(logits.float(), labels)
+        scaler.scale(loss / group).backward()
+        if (i + 1) % accum_steps == 0 or i + 1 == num_batches:
+            scaler.step(optimizer)
+            scaler.update()
+            optimizer.zero_grad(set_to_none=True)
+            scheduler.step()
+            steps += 1
+        step_time_s += time.perf_counter() - t0
+        total_loss += float(loss.detach()) * len(labels)
+        correct += int((logits.argmax(1) == labels).sum())
+        seen += len(labels)
+        bar.set_postfix(loss=f"{total_loss / seen:.3f}", acc=f"{correct / seen:.2f}")
+    bar.close()
+    return {
+        "train_loss": total_loss / seen,
+        "train_accuracy": correct / seen,
+        "optimizer_steps": steps,
+        "compute_time_s": step_time_s,
+    }
+
+
+@torch.no_grad()
+def validate(model, records, *, config: RRCommNetConfig, device, amp_dtype, workers: int) -> float:
+    """Accuracy over ``records``: centre crop of every consecutive window, scores averaged."""
+    if not records:
+        return float("nan")
+    model.eval()
+    loader = DataLoader(
+        rdata.WholeClips(records, crop_px=config.crop_px),
+        batch_size=None,
+        num_workers=workers,
+        worker_init_fn=rdata.worker_init,
+    )
+    transform = rdata.CenterCropTransform(crop_px=config.crop_px)
+    correct = 0
+    for frames, label, _ in loader:
+        chunks = rdata.test_chunks(
+            len(frames), num_frames=config.num_frames, frame_step=config.frame_step
+        )
+        batch = torch.stack([transform(frames[idx]) for idx in chunks]).to(device)
+        with runtime.autocast(device, amp_dtype):
+            scores = model(batch).float().mean(0)
+        correct += int(scores.argmax()) == int(label)
+    return correct / len(records)
+
+
+# ---------------------------------------------------------------------------------------------
+# The run.
+
+
+def _check_resume(options: TrainOptions, ckpt: dict, path: Path) -> None:
+    stored = ckpt["options"]
+    for name in _RUN_DEFINING:
+        if stored.get(name) != getattr(options, name):
+            raise ValueError(
+                f"cannot resume {path}: {name}={getattr(options, name)!r} differs from the run's "
+                f"{stored.get(name)!r}; resume with the run's options or start a new --out"
+            )
+    if options.epochs < ckpt["epoch"]:
+        raise ValueError(
+            f"cannot resume {path}: it has {ckpt['epoch']} epochs, --epochs is {options.epochs}"
+        )
+
+
+def train(options: TrainOptions) -> dict:
+    """Run (or resume) training as ``options`` say; returns a summary of the run."""
+    options.validate()
+    out = Path(options.out)
+    last_path, best_path = out / "last.pt", out / "best.pt"
+    metrics_path = out / "metrics.jsonl"
+    if last_path.exists() and not options.resume:
+        raise FileExistsError(
+            f"{last_path} exists: pass --resume to continue it, or choose a new --out"
+        )
+    if options.resume and not last_path.exists():
+        raise FileNotFoundError(f"--resume: no checkpoint {last_path} to resume from")
+
+    runtime.tune_glibc_malloc()
+    torch.manual_seed(options.seed)
+    dataset = rdata.open_dataset(options.data)
+    train_records, val_records = split_train_val(dataset, options)
+    config = get_config(options.model, num_classes=len(dataset.classes), **options.model_overrides)
+    device = runtime.pick_device(options.device)
+    amp_dtype = runtime.autocast_dtype(device, cpu_bf16=options.bf16)
+
+    model = build_rrcommnet(config=config)
+    if options.pretrained and not options.resume:
+        report = load_pretrained_backbone(model, options.pretrained)
+        print(
+            f"pretrained backbone: {len(report['loaded'])} tensors loaded, "
+            f"{len(report['skipped'])} skipped (classifier, replaced last block)",
+            file=sys.stderr,
+        )
+    model = runtime.prepare_model(model, device, channels_last=options.channels_last)
+    optimizer = torch.optim.AdamW(
+        model.parameters(), lr=options.lr, weight_decay=options.weight_decay
+    )
+
+    sampler = rdata.EpochSampler(len(train_records), seed=options.seed)
+    train_set = rdata.TrainClips(
+        train_records,
+        dataset.classes,
+        num_frames=config.num_frames,
+        frame_step=config.frame_step,
+        crop_px=config.crop_px,
+        seed=options.seed,
+        flip=options.flip,
+    )
+    loader = DataLoader(
+        train_set,
+        batch_size=options.batch_size,
+        sampler=sampler,
+        num_workers=options.workers,
+        worker_init_fn=rdata.worker_init,
+        persistent_workers=options.workers > 0,
+        pin_memory=device.type == "cuda",
+    )
+    steps_per_epoch = math.ceil(len(loader) / options.accum_steps)
+    scheduler = torch.optim.lr_scheduler.LambdaLR(
+        optimizer, warmup_cosine(steps_per_epoch * options.epochs, options.warmup_frac)
+    )
+    scaler = torch.amp.GradScaler(device.type, enabled=amp_dtype == torch.float16)
+
+    start_epoch, best_val, history = 0, -1.0, []
+    if options.resume:
+        ckpt = load_checkpoint(last_path)
+        _check_resume(options, ckpt, last_path)
+        check_classes(ckpt["class_names"], dataset, last_path)
+        if RRCommNetConfig.from_dict(ckpt["config"]) != config:
+            raise ValueError(
+                f"cannot resume {last_path}: its model config differs from --model {options.model}"
+            )
+        model.load_state_dict(ckpt["model"])
+        optimizer.load_state_dict(ckpt["optimizer"])
+        scheduler.load_state_dict(ckpt["scheduler"])
+        if ckpt.get("scaler"):
+            scaler.load_state_dict(ckpt["scaler"])
+        start_epoch, best_val, history = (
+            ckpt["epoch"],
+            ckpt["best_val_accuracy"],
+            list(ckpt["history"]),
+        )
+    options_dict = dataclasses.asdict(options)
+    atomic_write_text(json.dumps(options_dict, indent=2) + "\n", out / "options.json")
+    # The metrics file is rewritten from the checkpoint's history: no duplicate or lost lines.
+    atomic_write_text("".join(json.dumps(h) + "\n" for h in history), metrics_path)
+
+    print(
+        f"training {options.model} ({sum(p.numel() for p in model.parameters()):,} parameters) on "
+        f"{len(train_records)} clips, validating on {len(val_records)}; device {device}, "
+        f"precision {amp_dtype or torch.float32}; epochs {start_epoch + 1}-{options.epochs}",
+        file=sys.stderr,
+    )
+    last_epoch = (
+        options.epochs if options.stop_after is None else min(options.epochs, options.stop_after)
+    )
+    for epoch in range(start_epoch + 1, last_epoch + 1):
+        t0 = time.perf_counter()
+        sampler.set_epoch(epoch)
+        torch.manual_seed(epoch_generator_seed(options.seed, epoch))
+        stats = train_one_epoch(
+            model,
+            loader,
+            optimizer,
+            scheduler,
+            device=device,
+            amp_dtype=amp_dtype,
+            scaler=scaler,
+            accum_steps=options.accum_steps,
+            progress=options.progress,
+            epoch=epoch,
+        )
+        val_acc = validate(
+            model,
+            val_records,
+            config=config,
+            device=device,
+            amp_dtype=amp_dtype,
+            workers=options.workers,
+        )
+        improved = bool(val_records) and val_acc > best_val
+        if not val_records:  # nothing to select on: the latest epoch is the best
+            improved = True
+        best_val = val_acc if improved and val_records else best_val
+        line = {
+            "epoch": epoch,
+            **stats,
+            "val_accuracy": val_acc if val_records else None,
+            "lr": scheduler.get_last_lr()[0],
+            "epoch_time_s": time.perf_counter() - t0,
+            "clips_per_s": len(train_records) / max(stats["compute_time_s"], 1e-9),
+            "best": improved,
+        }
+        history.append(line)
+        state = {
+            "format": CHECKPOINT_FORMAT,
+            "config": config.to_dict(),
+            "class_names": list(dataset.classes),
+            "options": options_dict,
+            "epoch": epoch,
+            "best_val_accuracy": best_val,
+        }
+        model_state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+        if improved:  # best first: a kill between the two writes only repeats this epoch
+            atomic_torch_save(
+                {**state, "model": model_state, "val_accuracy": line["val_accuracy"]}, best_path
+            )
+        atomic_torch_save(
+            {
+                **state,
+                "model": model_state,
+                "optimizer": optimizer.state_dict(),
+                "scheduler": scheduler.state_dict(),
+                "scaler": scaler.state_dict() if scaler.is_enabled() else None,
+                "history": history,
+            },
+            last_path,
+        )
+        with open(metrics_path, "a") as f:
+            f.write(json.dumps(line) + "\n")
+        val_text = f"{val_acc:.3f}" if val_records else "-"
+        print(
+            f"epoch {epoch}/{options.epochs}: loss {stats['train_loss']:.4f} train acc "
+            f"{stats['train_accuracy']:.3f} val acc {val_text} ({line['epoch_time_s']:.1f} s)"
+            f"{' *' if improved else ''}",
+            file=sys.stderr,
+        )
+    return {
+        "out": str(out),
+        "epochs_done": history[-1]["epoch"] if history else start_epoch,
+        "best_val_accuracy": best_val,
+        "history": history,
+    }
