@@ -617,7 +617,7 @@ FAMILY_PRIORS: dict[str, dict] = {
         "objects": Objects(
             {
                 "lane_line": _obj((3, 10), (0.2, 0.3), (0.02, 0.05, 0.2), (0.2, 0.2, 0.5)),
-                "lane_rope": _obj((2, 8), (0.08, 0.15), (0.1, 0.1, 0.5), (0.95, 0.9, 0.9)),
+                "lane_rope": _obj((2, 8), (0.08, 0.15), (0.1, 0.1, 0.1), (0.95, 0.9, 0.9)),
                 "debris": _obj((0, 6), (0.05, 0.4), (0.1, 0.1, 0.1), (0.9, 0.9, 0.9)),
             }
         ),
@@ -639,8 +639,8 @@ FAMILY_PRIORS: dict[str, dict] = {
         "light": {
             "sun_azimuth_deg": Uniform(-180.0, 180.0),
             "sun_elevation_deg": Uniform(40.0, 90.0),
-            "intensity": Uniform(0.4, 1.1),
-            "ambient": Uniform(0.2, 0.5),
+            "intensity": Uniform(0.2, 1.1),
+            "ambient": Uniform(0.1, 0.5),
             "caustics": Uniform(0.0, 0.8),
             "caustic_size_m": Uniform(0.4, 1.5),
         },

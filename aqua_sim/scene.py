@@ -232,7 +232,7 @@ def object_mesh(kind: str, size_m: float, rng: np.random.Generator) -> trimesh.T
             lean = np.array([*rng.normal(0, 0.25, 2), 1.0])
             lean /= np.linalg.norm(lean)
             bend = np.array([*rng.normal(0, 0.15 * size_m, 2), 0.0])
-            width = (0.04 if kind == "plant" else 0.12) * rng.uniform(0.6, 1.4)
+            width = (0.05 if kind == "plant" else 0.3) * rng.uniform(0.6, 1.4)
             height = size_m * rng.uniform(0.6, 1.0)
             blades.append(
                 _blade(base, lean, height, width, bend, segments=3 if kind == "plant" else 8)
@@ -241,7 +241,7 @@ def object_mesh(kind: str, size_m: float, rng: np.random.Generator) -> trimesh.T
                 for s in np.linspace(0.2, 0.95, 6):
                     p = base + lean * height * s + bend * s * s
                     d = np.array([*rng.normal(0, 1, 2), 0.3])
-                    blades.append(_blade(p, d / np.linalg.norm(d), 0.5, 0.15, np.zeros(3), 2))
+                    blades.append(_blade(p, d / np.linalg.norm(d), 1.0, 0.3, np.zeros(3), 2))
         m = trimesh.util.concatenate(blades)
     elif kind == "debris":
         shape = rng.integers(4)
@@ -335,7 +335,7 @@ _FOOTPRINT_PER_SIZE = {
     "coral": 0.6,
     "pipe": 8.0,
     "plant": 0.4,
-    "kelp": 0.4,
+    "kelp": 0.15,
     "debris": 1.0,
 }
 
@@ -354,7 +354,7 @@ def _place(rng, obj: ObjectSpec, arena_half: np.ndarray, floor_z: float, walls: 
         r_min = CLEAR_RADIUS_M + footprint if tall else 0.0
         if r_min >= r_max:
             continue
-        r = math.sqrt(rng.uniform(r_min**2, r_max**2))  # uniform over the annulus
+        r = rng.uniform(r_min, r_max)  # uniform in radius: denser near the swimming volume
         az = rng.uniform(-np.pi, np.pi)
         out.append(
             Placement(
