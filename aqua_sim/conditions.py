@@ -674,7 +674,7 @@ FAMILY_PRIORS: dict[str, dict] = {
         },
         "visibility": {
             "jerlov_type": Choice(("1C", "3C", "5C", "7C", "9C")),
-            "turbidity_scale": Uniform(0.7, 1.6),
+            "turbidity_scale": Uniform(0.7, 2.5),
             "b_inf": Box((0.1, 0.15, 0.05), (0.45, 0.5, 0.35)),
             "backscatter_ratio": Uniform(0.8, 1.5),
             "marine_snow_per_m3": Uniform(5.0, 120.0),
@@ -721,7 +721,7 @@ FAMILY_PRIORS: dict[str, dict] = {
         },
         "visibility": {
             "jerlov_type": Choice(("IB", "II", "III", "1C", "3C", "5C", "7C", "9C")),
-            "turbidity_scale": Uniform(0.7, 1.5),
+            "turbidity_scale": Uniform(0.7, 2.5),
             "b_inf": Box((0.02, 0.15, 0.15), (0.3, 0.5, 0.55)),
             "backscatter_ratio": Uniform(0.7, 1.4),
             "marine_snow_per_m3": Uniform(10.0, 200.0),

@@ -19,7 +19,7 @@ water:
   drag_scale: 1.25
 visibility:
   jerlov_type: 9C
-  turbidity_scale: 1.1
+  turbidity_scale: 1.8
   b_inf: [0.3, 0.24, 0.1]
   backscatter_ratio: 1.1
   marine_snow_per_m3: 70

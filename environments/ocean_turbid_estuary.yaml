@@ -21,7 +21,7 @@ water:
   drag_scale: 1.35
 visibility:
   jerlov_type: 9C
-  turbidity_scale: 1.0
+  turbidity_scale: 2.0
   b_inf: [0.28, 0.32, 0.2]
   backscatter_ratio: 1.2
   marine_snow_per_m3: 180
