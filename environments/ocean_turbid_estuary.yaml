@@ -26,7 +26,7 @@ visibility:
   backscatter_ratio: 1.2
   marine_snow_per_m3: 180
 robot:
-  colour: blue
+  colour: yellow
 light:
   sun_azimuth_deg: -160
   sun_elevation_deg: 45
