@@ -1,8 +1,10 @@
 """Encode and decode the dataset's videos: H.264 (libx264, yuv420p) in MP4, through PyAV.
 
 H.264 yuv420p in MP4 with the index at the front (``+faststart``) is what browsers, Hugging
-Face's viewer, torchvision and decord all read. One encoder thread and fixed options make the
-bytes a pure function of the frames, so a resumed dataset equals an uninterrupted one. A video
+Face's viewer, torchvision and decord all read. The bytes are a pure function of the frames (one
+encoder thread, bit-exact container flags, our own RGB -> YUV conversion, x264's macroblock tree
+off because it reads uninitialised memory), in any process, so a resumed dataset rendered by
+other worker processes equals an uninterrupted one. A video
 is written under a temporary name beside its destination and renamed only once it is complete:
 a file named ``*.mp4`` is always a whole video.
 """
@@ -22,7 +24,25 @@ PIX_FMT = "yuv420p"
 PRESET = "veryfast"  # about 1,300 frames/s at 320 x 256 on one core; quality set by CRF
 CRF = 18  # visually lossless for these scenes; lower is larger
 CONTAINER_OPTIONS = {"movflags": "+faststart", "fflags": "+bitexact"}
+# x264's macroblock tree reads memory it never wrote (seen on short clips: the same frames gave
+# different bytes in processes with different heap contents); without it the output is a pure
+# function of the frames, at a small cost in bits for the same quality.
+X264_PARAMS = "mbtree=0"
 MAX_FPS = 240.0
+# BT.601 ("SMPTE 170M"), limited range: what decoders assume for untagged SD video, and tagged.
+_AVCOL_SMPTE170M = 6  # AVColorPrimaries / AVColorTransferCharacteristic / AVColorSpace
+_AVCOL_RANGE_MPEG = 1
+
+
+def rgb_to_yuv420p(rgb: np.ndarray) -> np.ndarray:
+    """(H, W, 3) uint8 RGB -> (3H/2, W) uint8 planar YUV 4:2:0, BT.601 limited range.
+
+    OpenCV's fixed-point conversion gives the same bytes whatever the buffer's alignment or
+    the thread count, so the encoder always sees the same input for the same frame.
+    """
+    import cv2
+
+    return cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2YUV_I420)
 
 
 def frame_rate(fps: float) -> Fraction:
@@ -59,7 +79,11 @@ class VideoWriter:
         stream = self._container.add_stream(CODEC, rate=frame_rate(fps))
         stream.width, stream.height, stream.pix_fmt = self.width, self.height, PIX_FMT
         stream.codec_context.thread_count = 1
-        stream.options = {"preset": preset, "crf": str(crf), "threads": "1"}
+        cc = stream.codec_context
+        cc.color_primaries = cc.color_trc = cc.colorspace = _AVCOL_SMPTE170M
+        cc.color_range = _AVCOL_RANGE_MPEG
+        stream.options = {"preset": preset, "crf": str(crf), "threads": "1",
+                          "x264-params": X264_PARAMS}
         self._stream = stream
         self._done = False
 
@@ -70,7 +94,7 @@ class VideoWriter:
                 f"frame {self.num_frames} of {self.path.name}: expected uint8 "
                 f"({self.height}, {self.width}, 3), got {rgb.dtype} {rgb.shape}"
             )
-        frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(rgb), format="rgb24")
+        frame = av.VideoFrame.from_ndarray(rgb_to_yuv420p(rgb), format="yuv420p")
         frame.pts = self.num_frames
         self._container.mux(self._stream.encode(frame))
         self.num_frames += 1

@@ -113,3 +113,40 @@ def test_empty_video_is_refused(tmp_path):
     with pytest.raises(ValueError, match="at least one frame"):
         video.write_video(tmp_path / "x.mp4", [], fps=30)
     assert list(tmp_path.iterdir()) == []
+
+
+_ENCODE_WITH_DIRTY_HEAP = """
+import ctypes, sys
+import numpy as np
+from aqua_sim import video
+libc = ctypes.CDLL("libc.so.6")
+libc.malloc.restype = ctypes.c_void_p
+blocks = []
+for n in (16, 64, 256, 1024, 3072, 4096, 20480, 65536) * 50:
+    p = libc.malloc(n)
+    ctypes.memset(p, int(sys.argv[2]), n)
+    blocks.append(p)
+for p in blocks:
+    libc.free(ctypes.c_void_p(p))
+video.write_video(sys.argv[1], list(np.load(sys.argv[3])), fps=15)
+"""
+
+
+def test_bytes_do_not_depend_on_the_process(tmp_path):
+    """Same frames, two processes whose free memory holds different garbage: same file.
+
+    (x264's macroblock tree read uninitialised memory, so short clips re-rendered by another
+    worker differed; this is the regression test.)
+    """
+    import subprocess
+    import sys
+
+    frames = tmp_path / "frames.npy"
+    np.save(frames, np.stack(_frames(9, 48, 64)))
+    outputs = []
+    for fill in (0, 255):
+        out = tmp_path / f"clip_{fill}.mp4"
+        subprocess.run([sys.executable, "-c", _ENCODE_WITH_DIRTY_HEAP, str(out), str(fill),
+                        str(frames)], check=True)
+        outputs.append(out.read_bytes())
+    assert outputs[0] == outputs[1]
