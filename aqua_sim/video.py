@@ -21,8 +21,10 @@ import numpy as np
 
 CODEC = "libx264"
 PIX_FMT = "yuv420p"
-PRESET = "veryfast"  # about 1,300 frames/s at 320 x 256 on one core; quality set by CRF
-CRF = 18  # visually lossless for these scenes; lower is larger
+# Measured on a rendered 320 x 256 clip (sensor noise makes every frame costly): veryfast ~520
+# frames/s, superfast ~770 at 1.4x the bytes and the same error, ultrafast ~1,030 at 3.6x.
+PRESET = "superfast"
+CRF = 18  # mean absolute error ~2.6 levels on rendered frames; lower is larger
 CONTAINER_OPTIONS = {"movflags": "+faststart", "fflags": "+bitexact"}
 # x264's macroblock tree reads memory it never wrote (seen on short clips: the same frames gave
 # different bytes in processes with different heap contents); without it the output is a pure

@@ -1,6 +1,6 @@
 """End-to-end speed of dataset generation against rendering alone, and the gain of 2 workers.
 
-Renders a fixed workload (4 messages x one condition per family, full-length clips at the
+Renders a fixed workload (3 messages x one condition per family, full-length clips at the
 default 320 x 256, 30 fps) and prints, as medians over ``--repeats`` runs:
 
 * end-to-end frames/s of ``generate_dataset`` with 2 workers (and with 1), wall clock from the
@@ -24,14 +24,31 @@ import sys
 import tempfile
 import time
 
-MESSAGES = ("battery_low", "follow_me", "danger", "stop")
+MESSAGES = ("battery_low", "stop", "danger")  # 132, 201 and 229 frames at the nominal tempo
 
 
 class RenderOnly:
-    """Worker handler: render a pre-simulated trajectory and drop the frames."""
+    """Worker handler: render a pre-simulated trajectory and drop the frames.
+
+    Also times the underwater image formation inside the renderer (by wrapping
+    ``ImageFormation.apply`` in this worker only), to split rendering into GL and optics.
+    """
 
     def __init__(self, size):
+        from aqua_sim import optics
+
         self.size, self.renderer, self.condition = size, None, None
+        self.formation_s = 0.0
+        apply = optics.ImageFormation.apply
+
+        def timed(formation, *args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return apply(formation, *args, **kwargs)
+            finally:
+                self.formation_s += time.perf_counter() - t0
+
+        optics.ImageFormation.apply = timed
 
     def __call__(self, payload):
         from aqua_sim.dataset import clip_generators
@@ -44,9 +61,10 @@ class RenderOnly:
                                           layers=(), seed=job.scene_seed)
             self.condition = condition.id
         _, render_rng = clip_generators(job.seed)
+        formation_before = self.formation_s
         t0 = time.perf_counter()
         frames = sum(1 for _ in self.renderer.render_clip(traj, rng=render_rng))
-        return frames, time.perf_counter() - t0
+        return frames, time.perf_counter() - t0, self.formation_s - formation_before
 
     def close(self):
         if self.renderer is not None:
@@ -54,14 +72,14 @@ class RenderOnly:
         self.renderer, self.condition = None, None
 
 
-def workload(per_family: int):
+def workload(per_family: int, messages):
     from aqua_sim.conditions import load_conditions
 
     conditions = list(load_conditions().values())
     chosen = []
     for family in dict.fromkeys(c.family for c in conditions):
         chosen += [c.id for c in conditions if c.family == family][:per_family]
-    return list(MESSAGES), chosen
+    return list(messages), chosen
 
 
 def end_to_end(messages, conditions, workers, size, env=None):
@@ -108,15 +126,16 @@ def render_only(messages, conditions, workers, size):
         tasks.append(Task(job.clip_id, job.condition_id, (job, condition, traj)))
     env = {"LP_NUM_THREADS": "1"} if workers > 1 and "LP_NUM_THREADS" not in os.environ else {}
     t0 = time.perf_counter()
-    frames, busy = 0, 0.0
+    frames, busy, formation = 0, 0.0, 0.0
     for result in run_tasks(tasks, handler_factory=functools.partial(RenderOnly, size),
                             workers=workers, env=env):
         if not result.ok:
             sys.exit(f"render-only failed: {result.error}\n{result.detail}")
         frames += result.value[0]
         busy += result.value[1]
+        formation += result.value[2]
     wall = time.perf_counter() - t0
-    return frames / wall, frames / busy
+    return frames / wall, frames / busy, formation / busy
 
 
 def dataset_frames() -> int:
@@ -134,13 +153,16 @@ def main() -> None:
     parser.add_argument("--per-family", type=int, default=1,
                         help="conditions per family in the workload (default 1)")
     parser.add_argument("--size", default="320x256")
+    parser.add_argument("--messages", default=",".join(MESSAGES),
+                        help=f"comma-separated message ids (default {','.join(MESSAGES)})")
     args = parser.parse_args()
     size = tuple(int(v) for v in args.size.split("x"))
-    messages, conditions = workload(args.per_family)
+    messages, conditions = workload(args.per_family, args.messages.split(","))
     print(f"workload: {len(messages)} messages x {len(conditions)} conditions "
           f"({', '.join(conditions)}), {size[0]}x{size[1]} at 30 fps; "
           f"load before: {os.getloadavg()[0]:.2f}")
-    runs = {"e2e_2": [], "e2e_1": [], "e2e_1_lp1": [], "render_2": [], "render_core": []}
+    runs = {"e2e_2": [], "e2e_1": [], "e2e_1_lp1": [], "render_2": [], "render_core": [],
+            "optics_share": []}
     stages: dict[str, float] = {}
     frames = 0
     for repeat in range(args.repeats):
@@ -152,9 +174,10 @@ def main() -> None:
         runs["e2e_1"].append(end_to_end(messages, conditions, 1, size)[0])
         runs["e2e_1_lp1"].append(end_to_end(messages, conditions, 1, size,
                                             env={"LP_NUM_THREADS": "1"})[0])
-        wall_fps, core_fps = render_only(messages, conditions, 2, size)
+        wall_fps, core_fps, optics_share = render_only(messages, conditions, 2, size)
         runs["render_2"].append(wall_fps)
         runs["render_core"].append(core_fps)
+        runs["optics_share"].append(optics_share)
         print(f"  run {repeat + 1}: end-to-end 2 workers {fps2:.1f}, 1 worker "
               f"{runs['e2e_1'][-1]:.1f} (LP_NUM_THREADS=1: {runs['e2e_1_lp1'][-1]:.1f}), "
               f"render-only 2 workers {wall_fps:.1f} frames/s; load {os.getloadavg()[0]:.2f}")
@@ -170,8 +193,14 @@ def main() -> None:
     print(f"end-to-end / render-only:   {100 * med['e2e_2'] / med['render_2']:7.1f} %")
     print(f"2 workers / 1 worker:       {med['e2e_2'] / med['e2e_1']:7.2f}x "
           f"(vs 1 worker with LP_NUM_THREADS=1: {med['e2e_2'] / med['e2e_1_lp1']:.2f}x)")
-    print("worker time (2 workers, all runs): " + ", ".join(
-        f"{k.replace('_', ' ')} {100 * v / busy:.1f}%" for k, v in stages.items() if busy))
+    print("worker time, end-to-end with 2 workers: " + ", ".join(
+        f"{k} {100 * v / busy:.1f}%" for k, v in stages.items() if busy))
+    render_share = stages.get("rendering", 0.0) / busy if busy else 0.0
+    optics = med["optics_share"]
+    print(f"  rendering splits (render-only runs) into GL and the rest {100 * (1 - optics):.0f}% "
+          f"/ image formation {100 * optics:.0f}%: of the worker time about "
+          f"{100 * render_share * (1 - optics):.1f}% GL, {100 * render_share * optics:.1f}% "
+          "image formation")
     print(f"default dataset: {total} frames -> {total / med['e2e_2'] / 60:.1f} min projected "
           "at the 2-worker end-to-end rate")
     print(f"load after: {os.getloadavg()[0]:.2f}")
