@@ -49,8 +49,9 @@ JERLOV_RESIDUAL_PER_M = {
 #: Range (m) given to pixels that see no geometry; exp(-beta * BACKGROUND_RANGE_M) is 0.
 BACKGROUND_RANGE_M = 1.0e4
 _MAX_LIGHT_GAIN = 3.0  # cap on the downwelling gain of surfaces shallower than the reference
-_CAUSTIC_FADE_M = 4.0
-_CAUSTIC_TILES = 5  # caustic contrast falls by e over this depth (defocus of the network)
+_CAUSTIC_FADE_M = 4.0  # caustic contrast falls by e over this depth (defocus of the network)
+_CAUSTIC_TILES = 5
+_CAUSTIC_STEP = 4  # caustics are computed on every 4th pixel and upsampled
 
 
 def jerlov_attenuation_per_m(water_type: str) -> np.ndarray:
@@ -162,7 +163,7 @@ class MarineSnow:
         current_m_s: np.ndarray,
         centre_m: np.ndarray,
         box_half_m: float = 4.0,
-        max_particles: int = 4000,
+        max_particles: int = 2500,
     ):
         volume = (2 * box_half_m) ** 3
         if density_per_m3 * volume > max_particles:  # dense water: a smaller box (m)
@@ -232,7 +233,14 @@ class ImageFormation:
         self._b_inf = optics.b_inf.astype(np.float32)
         self._snow_rgb = np.clip(1.5 * self._b_inf + 0.25, 0, 1).astype(np.float32)
         # Planar (one (H, W) array per channel): numpy is slow on a trailing axis of 3.
-        self._planes = [np.empty((h, w), np.float32) for _ in range(3)]
+        self._planes = np.empty((3, h, w), np.float32)
+        self._planes2 = np.empty((3, h, w), np.float32)
+        self._planes_tmp = np.empty((3, h, w), np.float32)
+        col = (3, 1, 1)  # per-channel coefficients broadcast over a (3, H, W) stack
+        self._neg_beta_d3 = -self._beta_d.reshape(col)
+        self._neg_beta_b3 = -self._beta_b.reshape(col)
+        self._k_down3 = self._k_down.reshape(col)
+        self._b_inf3 = self._b_inf.reshape(col)
         self._bufs = [np.empty((h, w), np.float32) for _ in range(6)]
         self.caustics = caustics
         if caustics > 0:
@@ -245,30 +253,36 @@ class ImageFormation:
             self._caustic_px_per_m = tile.shape[0] / (caustic_size_m * 5.0)
             self._caustic_flow = rng.normal(0.0, 1.0, (2, 2)) * 0.15  # m/s, two layers
         pad = 48
-        self._noise = rng.standard_normal((3, h + pad, w + pad), dtype=np.float32)
+        # One bank of unit normal noise, shifted by a random offset every frame, scaled twice.
+        noise = rng.standard_normal((3, h + pad, w + pad), dtype=np.float32)
+        self._read_noise_bank = noise * np.float32(read_noise)
+        self._shot_noise_bank = noise * np.float32(0.5 * shot_noise)
         self._ones = np.ones((h, w), np.float32)
         self._pad = pad
 
     # -- pieces ----------------------------------------------------------------------------
 
     def _caustic_gain(self, depth, cam_pos, R, t_s, below_m):
-        """(H, W) multiplicative caustic light, computed at half resolution."""
-        z = depth[::2, ::2]
-        xs, ys = self._xs[:, ::2], self._ys[::2, :]
-        wx = cam_pos[0] + z * (R[0, 0] * xs + R[0, 1] * ys - R[0, 2])
-        wy = cam_pos[1] + z * (R[1, 0] * xs + R[1, 1] * ys - R[1, 2])
+        """(H, W) multiplicative caustic light, computed at quarter resolution (the network's
+        cells span tens of pixels at dataset sizes)."""
+        st = _CAUSTIC_STEP
+        z = depth[::st, ::st]
+        xs, ys = self._xs[:, ::st], self._ys[::st, :]
+        cam_x, cam_y = float(cam_pos[0]), float(cam_pos[1])
+        wx = cam_x + z * (R[0, 0] * xs + R[0, 1] * ys - R[0, 2])
+        wy = cam_y + z * (R[1, 0] * xs + R[1, 1] * ys - R[1, 2])
         k = self._caustic_px_per_m
         period = self._caustic_period_px
         layers = []
         for i, scale in enumerate((1.0, 1.7)):
             fx, fy = self._caustic_flow[i] * t_s
             # Texel coordinates relative to the camera's tile, centred in the tiled texture.
-            ox = (cam_pos[0] + fx) * k * scale
-            oy = (cam_pos[1] + fy) * k * scale
+            ox = (cam_x + fx) * k * scale
+            oy = (cam_y + fy) * k * scale
             cx = (ox % period) + period * (_CAUSTIC_TILES // 2) - ox
             cy = (oy % period) + period * (_CAUSTIC_TILES // 2) - oy
-            mx = ((wx + fx) * (k * scale) + cx).astype(np.float32)
-            my = ((wy + fy) * (k * scale) + cy).astype(np.float32)
+            mx = (wx * np.float32(k * scale) + np.float32(fx * k * scale + cx)).astype(np.float32)
+            my = (wy * np.float32(k * scale) + np.float32(fy * k * scale + cy)).astype(np.float32)
             layers.append(
                 cv2.remap(
                     self._caustic, mx, my, cv2.INTER_LINEAR, None, cv2.BORDER_CONSTANT,
@@ -276,7 +290,9 @@ class ImageFormation:
                 )
             )  # fmt: skip
         pattern = np.sqrt(layers[0] * layers[1]) / self._caustic_mean
-        fade = self.caustics * np.exp(-below_m[::2, ::2] * (1 / _CAUSTIC_FADE_M + self._beta_d[1]))
+        fade = self.caustics * np.exp(
+            below_m[::st, ::st] * np.float32(-(1 / _CAUSTIC_FADE_M + self._beta_d[1]))
+        )
         gain = 1.0 + fade * (pattern - 1.0)
         gain = cv2.resize(gain, (depth.shape[1], depth.shape[0]), interpolation=cv2.INTER_LINEAR)
         return np.maximum(gain, 0.0, out=gain)
@@ -335,48 +351,48 @@ class ImageFormation:
         np.divide(tmp, self._range_per_z, out=veil)
         cv2.scaleAdd(veil, o.veil_gradient, self._ones, dst=veil)
         np.multiply(depth, tmp, out=below)
-        np.subtract(-cam_pos_m[2], below, out=below)
+        np.subtract(-float(cam_pos_m[2]), below, out=below)
         np.clip(below, 0.0, self.max_depth_m, out=below)
         gain = None
         if self.caustics > 0:
+            # No geometry: depth is capped far away, where the pattern and its fade give 1.
             gain = self._caustic_gain(depth, cam_pos_m, R, t_s, below)
-            gain[background] = 1.0
         below -= o.reference_depth_m
-        planes = self._planes
+        j, ex3 = self._planes, self._planes2
         for c, channel in enumerate(cv2.split(rgb)):
-            j = planes[c]
-            cv2.LUT(channel, self._to_linear, dst=j)
-            # Direct signal: J exp(-beta_D d - K (z_below - z_ref)), the daylight gain capped.
-            np.multiply(rng_m, -self._beta_d[c], out=ex)
-            cv2.scaleAdd(below, -float(self._k_down[c]), ex, dst=ex)
-            np.minimum(ex, math.log(_MAX_LIGHT_GAIN), out=ex)
-            np.exp(ex, out=ex)
-            j *= ex
-            if gain is not None:
-                j *= gain
-            # Backscatter: B_inf (1 + g up) (1 - exp(-beta_B d)).
-            np.multiply(rng_m, -self._beta_b[c], out=ex)
-            np.exp(ex, out=ex)
-            np.subtract(1.0, ex, out=ex)
-            ex *= veil
-            cv2.scaleAdd(ex, float(self._b_inf[c]), j, dst=j)
+            cv2.LUT(channel, self._to_linear, dst=j[c])
+        # Direct signal: J exp(-beta_D d - K (z_below - z_ref)), the daylight gain capped.
+        np.multiply(rng_m, self._neg_beta_d3, out=ex3)
+        ex3 -= np.multiply(below, self._k_down3, out=self._planes_tmp)
+        np.minimum(ex3, math.log(_MAX_LIGHT_GAIN), out=ex3)
+        np.exp(ex3, out=ex3)
+        j *= ex3
+        if gain is not None:
+            j *= gain
+        # Backscatter: B_inf (1 + g up) (1 - exp(-beta_B d)).
+        np.multiply(rng_m, self._neg_beta_b3, out=ex3)
+        np.exp(ex3, out=ex3)
+        np.subtract(1.0, ex3, out=ex3)
+        ex3 *= veil
+        ex3 *= self._b_inf3
+        j += ex3
         if self.snow is not None and self.snow.count:
-            self._add_snow(planes, depth, cam_pos_m, R, t_s)
-        noisy = self.read_noise > 0 or self.shot_noise > 0
-        if noisy:
+            self._add_snow(j, depth, cam_pos_m, R, t_s)
+        if self.blur_px > 0:
+            ksize = 3 if self.blur_px <= 0.8 else 5  # a 3 x 3 kernel holds 0.8 px to 1 %
+            for c in range(3):
+                cv2.GaussianBlur(j[c], (ksize, ksize), self.blur_px, dst=j[c])
+        np.maximum(j, 0.0, out=j)
+        h, w = j.shape[1:]
+        if self.read_noise > 0:  # signal-independent, on the linear signal
             dy, dx = rng.integers(0, self._pad, 2)
-        out_planes = []
-        for c, j in enumerate(planes):
-            if self.blur_px > 0:
-                cv2.GaussianBlur(j, (0, 0), self.blur_px, dst=j)
+            j += self._read_noise_bank[:, dy : dy + h, dx : dx + w]
             np.maximum(j, 0.0, out=j)
-            if noisy:  # sigma^2 = read^2 + shot^2 I, linear signal, full scale 1
-                np.multiply(j, self.shot_noise**2, out=ex)
-                ex += self.read_noise**2
-                np.sqrt(ex, out=ex)
-                ex *= self._noise[c, dy : dy + j.shape[0], dx : dx + j.shape[1]]
-                j += ex
-                np.maximum(j, 0.0, out=j)
-            np.sqrt(j, out=j)  # sqrt-encoded: close to sRGB, so 8 bits lose nothing visible
-            out_planes.append(cv2.convertScaleAbs(j, alpha=255.0))
+        np.sqrt(j, out=j)  # sqrt-encoded: close to sRGB, so 8 bits lose nothing visible
+        if self.shot_noise > 0:
+            # Photon noise, sigma^2 = shot^2 I, has the constant sigma shot / 2 on sqrt(I)
+            # (variance stabilisation), so it is one add here.
+            dy, dx = rng.integers(0, self._pad, 2)
+            j += self._shot_noise_bank[:, dy : dy + h, dx : dx + w]
+        out_planes = [cv2.convertScaleAbs(j[c], alpha=255.0) for c in range(3)]
         return cv2.LUT(cv2.merge(out_planes), self._sqrt_to_srgb)

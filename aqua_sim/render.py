@@ -7,7 +7,7 @@ subprocess (so this process makes no GL context), and the choice is written to t
 where worker processes started with spawn inherit it without probing again. The GL context
 itself is made per ``ClipRenderer`` from the chosen back end's class, so the choice holds even
 if another module imported MuJoCo first. Workers must be started with spawn (or forkserver):
-a process forked from one that holds a GL context hangs. Call ``limit_gl_threads(1)`` in each
+a process forked from one that holds a GL context hangs. Call ``limit_render_threads(1)`` in each
 worker before its first renderer: Mesa's llvmpipe otherwise spreads one renderer over ~1.5
 cores.
 
@@ -59,15 +59,17 @@ GL_BACKEND = select_gl_backend()
 # ruff: noqa: E402  (MuJoCo must be imported after MUJOCO_GL is chosen)
 import dataclasses
 import math
+import time
 from collections.abc import Iterator
 
+import cv2
 import mujoco
 import numpy as np
 
 from aqua_sim.conditions import CameraSpec, Condition
 from aqua_sim.optics import ImageFormation, MarineSnow, PinholeCamera, WaterOptics
 from aqua_sim.robot import AQUA_XML, ROOT_JOINT
-from aqua_sim.scene import ROBOT_GEOM_GROUP, ArenaScene, compose_scene
+from aqua_sim.scene import RENDER_MESH_CELLS, ROBOT_GEOM_GROUP, ArenaScene, compose_scene
 from aqua_sim.trajectory import Trajectory
 
 LAYERS = frozenset({"depth", "mask"})
@@ -89,12 +91,14 @@ def gl_unavailable_message(backend: str | None, error: str = "") -> str:
     )
 
 
-def limit_gl_threads(threads: int) -> None:
-    """Caps Mesa llvmpipe's render threads (LP_NUM_THREADS) for this process. Must run before
-    its first GL context; the dataset workers call it with 1."""
-    if _contexts_made:
-        raise RuntimeError("limit_gl_threads() must be called before the first ClipRenderer")
+def limit_render_threads(threads: int) -> None:
+    """Caps this process's render threads: Mesa llvmpipe (LP_NUM_THREADS, read when the first GL
+    context is made, so call this before the first ClipRenderer) and OpenCV, whose thread pool
+    only adds overhead on images this small. Dataset workers call it with 1."""
+    if _contexts_made and os.environ.get("LP_NUM_THREADS") != str(int(threads)):
+        raise RuntimeError("limit_render_threads() must be called before the first ClipRenderer")
     os.environ["LP_NUM_THREADS"] = str(int(threads))
+    cv2.setNumThreads(int(threads))
 
 
 def _make_gl_context(width: int, height: int):
@@ -265,20 +269,22 @@ def _robot_qpos_map(model: mujoco.MjModel, prefix: str) -> tuple[np.ndarray, np.
     return np.array(src), np.array(dst), robot.nq
 
 
-def _robot_points(model: mujoco.MjModel, geom_ids: np.ndarray, per_geom: int = 160):
-    """Points on each robot geom, in the geom frame, for projecting the robot's box."""
-    points = []
+def _robot_points(model: mujoco.MjModel, geom_ids: np.ndarray, per_geom: int = 96):
+    """Points on the robot's geoms for projecting its box: (N,) geom ids and (N, 3) positions in
+    those geoms' frames (mesh vertices, thinned; corners of the bounding box otherwise)."""
+    ids, points = [], []
     for g in geom_ids:
         if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH:
             mesh = model.geom_dataid[g]
             adr, num = model.mesh_vertadr[mesh], model.mesh_vertnum[mesh]
-            verts = model.mesh_vert[adr : adr + num]
-            points.append(verts[:: max(1, num // per_geom)].astype(float))
-        else:  # cylinders and boxes: the corners of their bounding box
+            pts = model.mesh_vert[adr : adr + num][:: max(1, num // per_geom)].astype(float)
+        else:  # cylinders and boxes
             half = model.geom_aabb[g, 3:]
             corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-            points.append(model.geom_aabb[g, :3] + corners * half)
-    return points
+            pts = model.geom_aabb[g, :3] + corners * half
+        ids.append(np.full(len(pts), g))
+        points.append(pts)
+    return np.concatenate(ids), np.concatenate(points)
 
 
 class ClipRenderer:
@@ -292,7 +298,10 @@ class ClipRenderer:
         *,
         scene_rng: np.random.Generator,
         layers: frozenset[str] = frozenset(),
+        render_mesh_cells=RENDER_MESH_CELLS,
     ):
+        """``render_mesh_cells``: how finely the robot's meshes are kept for rendering (see
+        ``scene.robot_spec``); None renders the full physics meshes."""
         if not isinstance(scene_rng, np.random.Generator):
             raise TypeError("scene_rng must be a numpy.random.Generator")
         layers = frozenset(layers)
@@ -301,7 +310,9 @@ class ClipRenderer:
         if not (16 <= width <= 4096 and 16 <= height <= 4096):
             raise ValueError(f"image size {width}x{height} outside 16-4096 px")
         self.condition, self.width, self.height, self.layers = condition, width, height, layers
-        self.scene: ArenaScene = compose_scene(condition, scene_rng, width, height)
+        self.scene: ArenaScene = compose_scene(
+            condition, scene_rng, width, height, render_mesh_cells=render_mesh_cells
+        )
         m = self.model = self.scene.model
         self.data = mujoco.MjData(m)
         self._gl = _make_gl_context(width, height)
@@ -329,7 +340,7 @@ class ClipRenderer:
         self._qpos_src, self._qpos_dst, self._robot_nq = _robot_qpos_map(m, prefix)
         self._root_qpos = int(m.joint(prefix + ROOT_JOINT).qposadr[0])
         self._robot_geoms = self.scene.robot_geom_ids()
-        self._robot_pts = _robot_points(m, self._robot_geoms)
+        self._box_geom, self._box_pts = _robot_points(m, self._robot_geoms)
         self.camera = PinholeCamera(width, height, math.radians(condition.camera.fovy_deg))
         self.optics = WaterOptics.from_visibility(condition.visibility, condition.start_depth_m)
         extent = m.stat.extent
@@ -342,6 +353,8 @@ class ClipRenderer:
         self._rgb = np.empty((height, width, 3), np.uint8)
         self._raw = np.empty((height, width), np.float32)
         self._raw_robot = np.empty((height, width), np.float32)
+        #: Seconds spent per stage since construction (benchmarks read these; no effect on output).
+        self.stage_seconds = dict.fromkeys(("gl", "mask", "box", "optics"), 0.0)
 
     # -- lifecycle -----------------------------------------------------------------------------
 
@@ -384,11 +397,9 @@ class ClipRenderer:
 
     def _robot_box(self, cam_pos, cam_rot, depth) -> np.ndarray:
         d = self.data
-        world = [
-            d.geom_xpos[g] + pts @ d.geom_xmat[g].reshape(3, 3).T
-            for g, pts in zip(self._robot_geoms, self._robot_pts, strict=True)
-        ]
-        cam_pts = (np.concatenate(world) - cam_pos) @ cam_rot
+        rot = d.geom_xmat[self._box_geom].reshape(-1, 3, 3)
+        world = d.geom_xpos[self._box_geom] + np.einsum("nij,nj->ni", rot, self._box_pts)
+        cam_pts = (world - cam_pos) @ cam_rot
         uv, z = self.camera.project(cam_pts)
         front = z > 0.05
         uv, z = uv[front], z[front]
@@ -431,25 +442,34 @@ class ClipRenderer:
         )  # fmt: skip
         m, d = self.model, self.data
         self._gl.make_current()
+        clock = self.stage_seconds
         for k in range(traj.num_frames):
+            t0 = time.perf_counter()
             d.qpos[self._qpos_dst] = traj.qpos[k][self._qpos_src]
             m.cam_pos[self._cam_id] = path.pos_m[k]
             m.cam_quat[self._cam_id] = path.quat[k]
             mujoco.mj_forward(m, d)
             self._render(self._opt, self._rgb, self._raw)
-            rgb = np.flipud(self._rgb)
-            depth = self._metric_depth(np.flipud(self._raw))
+            rgb = np.ascontiguousarray(self._rgb[::-1])
+            depth = self._metric_depth(self._raw[::-1])
+            t1 = time.perf_counter()
             mask = None
             if "mask" in self.layers:
                 self._scn.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = 1
                 self._render(self._opt_robot, None, self._raw_robot)
                 self._scn.flags[mujoco.mjtRndFlag.mjRND_SEGMENT] = 0
-                robot_depth = self._metric_depth(np.flipud(self._raw_robot))
+                robot_depth = self._metric_depth(self._raw_robot[::-1])
                 mask = np.isfinite(robot_depth) & (robot_depth <= depth * 1.001 + 0.005)
+            t2 = time.perf_counter()
+            box = self._robot_box(path.pos_m[k], path.rot[k], depth)
+            t3 = time.perf_counter()
             t = float(traj.t_s[k])
-            image = formation.apply(
-                np.ascontiguousarray(rgb), depth, path.pos_m[k], path.rot[k], t, rng, self.far_m
-            )
+            image = formation.apply(rgb, depth, path.pos_m[k], path.rot[k], t, rng, self.far_m)
+            t4 = time.perf_counter()
+            clock["gl"] += t1 - t0
+            clock["mask"] += t2 - t1
+            clock["box"] += t3 - t2
+            clock["optics"] += t4 - t3
             yield RenderedFrame(
                 index=k,
                 t_s=t,
@@ -458,5 +478,5 @@ class ClipRenderer:
                 mask=mask,
                 camera_pos_m=path.pos_m[k].copy(),
                 camera_quat=path.quat[k].copy(),
-                bbox_xyxy=self._robot_box(path.pos_m[k], path.rot[k], depth),
+                bbox_xyxy=box,
             )

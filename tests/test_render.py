@@ -354,3 +354,21 @@ def test_viewpoints(view):
     q = np.zeros(9)
     mujoco.mju_quat2Mat(q, path.quat[0])
     np.testing.assert_allclose(q.reshape(3, 3), path.rot[0], atol=1e-9)
+
+
+def test_thinned_robot_meshes_look_like_the_full_ones():
+    """Rendering uses the robot's meshes thinned by vertex clustering; close up (1.5 m, 320 x 256)
+    the silhouette matches the full physics meshes."""
+    c = _staged("pool_training_tank", 1.5)
+    traj = _head(_trajectory("yes", c.id, 4.0), 4)
+    masks, faces = [], []
+    for cells in (None, render.RENDER_MESH_CELLS):
+        with ClipRenderer(
+            c, 320, 256, scene_rng=np.random.default_rng(0), layers=frozenset({"mask"}),
+            render_mesh_cells=cells,
+        ) as r:  # fmt: skip
+            masks.append(np.array([f.mask for f in r.render_clip(traj, np.random.default_rng(0))]))
+            faces.append(r.model.nmeshface)
+    full, thin = masks
+    assert faces[1] < faces[0] / 2
+    assert (full & thin).sum() / (full | thin).sum() > 0.97
