@@ -6,6 +6,7 @@ refuses unknown keys, wrong types, NaN and out-of-range values the same way.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -144,6 +145,27 @@ class Fields:
         if not isinstance(value, list) or not value:
             raise self.error(key, "expected a non-empty list")
         return [Fields(item, self.path, f"{self.name(key)}[{i}]") for i, item in enumerate(value)]
+
+
+def dataclass_from_fields(cls, f: Fields, optional: Iterable[str] = ()):
+    """Builds a flat dataclass of floats and float tuples; every other field must be given.
+
+    Field types are read from the annotations: ``tuple[float, ...]`` becomes a vector of that
+    length, ``float`` a finite number. Unknown keys are refused.
+    """
+    kwargs, names = {}, []
+    optional = set(optional)
+    for field in dataclasses.fields(cls):
+        names.append(field.name)
+        if field.name in optional and not f.has(field.name):
+            continue
+        annotation = str(field.type)
+        if annotation.startswith("tuple"):
+            kwargs[field.name] = f.vector(field.name, annotation.count("float"))
+        else:
+            kwargs[field.name] = f.number(field.name)
+    f.check_keys(names, required=[n for n in names if n not in optional])
+    return cls(**kwargs)
 
 
 def load_yaml(path: Path | str) -> Fields:

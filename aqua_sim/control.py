@@ -20,15 +20,15 @@ from aqua_sim import rotations
 
 @dataclasses.dataclass(frozen=True)
 class AttitudeGains:
-    """Gains per body axis (roll, pitch, yaw). Tuned for the Aqua model, see README."""
+    """Gains per body axis (roll, pitch, yaw); values in ``assets/aqua/autopilot.yaml``."""
 
-    attitude_p_1_s: tuple[float, float, float] = (8.0, 6.0, 6.0)  # rad/s of rate per rad
-    rate_p_n_m_s: tuple[float, float, float] = (1.6, 6.0, 6.0)  # N m per rad/s
-    rate_i_n_m: tuple[float, float, float] = (2.0, 8.0, 8.0)  # N m per rad
-    rate_d_n_m_s2: tuple[float, float, float] = (0.0, 0.0, 0.0)  # N m per rad/s^2
-    rate_limit_rad_s: tuple[float, float, float] = (9.0, 4.0, 5.0)
-    torque_limit_n_m: tuple[float, float, float] = (12.0, 14.0, 12.0)
-    integral_limit_n_m: tuple[float, float, float] = (3.0, 4.0, 4.0)
+    attitude_p_1_s: tuple[float, float, float]  # rad/s of rate per rad of attitude error
+    rate_p_n_m_s: tuple[float, float, float]  # N m per rad/s of rate error
+    rate_i_n_m: tuple[float, float, float]  # N m per rad of integrated rate error
+    rate_d_n_m_s2: tuple[float, float, float]  # N m per rad/s^2 (on the measured rate)
+    rate_limit_rad_s: tuple[float, float, float]  # largest body rate the outer loop asks for
+    torque_limit_n_m: tuple[float, float, float]
+    integral_limit_n_m: tuple[float, float, float]
 
 
 class AttitudeController:
@@ -107,12 +107,14 @@ class AttitudeController:
 
 @dataclasses.dataclass(frozen=True)
 class DepthGains:
-    p_n_m: float = 40.0  # N per m of depth error
-    i_n_m_s: float = 8.0  # N per m s
-    d_n_s_m: float = 30.0  # N per m/s of vertical speed
-    force_limit_n: float = 15.0
-    integral_limit_n: float = 5.0
-    integral_band_m: float = 0.2  # integrate only this close to the target (no windup on steps)
+    """Depth-hold PID; values in ``assets/aqua/autopilot.yaml``."""
+
+    p_n_m: float  # N per m of depth error
+    i_n_m_s: float  # N per m s of integrated error
+    d_n_s_m: float  # N per m/s of vertical speed
+    force_limit_n: float
+    integral_limit_n: float
+    integral_band_m: float  # integrate only this close to the target (no windup on steps)
 
 
 class DepthController:

@@ -24,15 +24,15 @@ import numpy as np
 
 @dataclasses.dataclass(frozen=True)
 class FlipperParams:
-    """Propulsion limits and gait of the six flippers (estimates, see assets/aqua/README.md)."""
+    """Propulsion limits and gait of the six flippers; values in ``assets/aqua/autopilot.yaml``."""
 
-    max_thrust_n: float = 15.0  # per flipper
-    max_amplitude_rad: float = 0.6  # flapping amplitude at max thrust (about 34 deg)
-    flap_frequency_hz: float = 2.5
-    hip_rate_rad_s: float = 30.0  # slew limit of the offset angle
-    thrust_time_constant_s: float = 0.04  # first-order lag of the flapping amplitude
-    max_surge_n: float = 14.0  # force for "surge: 100" (about 1 m/s top speed)
-    max_heave_n: float = 14.0  # force for "heave: 100"
+    max_thrust_n: float  # per flipper
+    max_amplitude_rad: float  # flapping amplitude at max thrust
+    flap_frequency_hz: float
+    hip_rate_rad_s: float  # slew limit of the offset angle
+    thrust_time_constant_s: float  # first-order lag of the flapping amplitude
+    max_surge_n: float  # force for "surge: 100"
+    max_heave_n: float  # force for "heave: 100"
 
 
 class Allocator:

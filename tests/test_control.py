@@ -6,8 +6,11 @@ import numpy as np
 import pytest
 
 from aqua_sim import rotations
-from aqua_sim.control import AttitudeController, AttitudeGains, DepthController, DepthGains
-from aqua_sim.thrust import Allocator, FlipperBank, FlipperParams
+from aqua_sim.control import AttitudeController, DepthController
+from aqua_sim.simulate import load_sim_config
+from aqua_sim.thrust import Allocator, FlipperBank
+
+GAINS = load_sim_config().attitude
 
 INERTIA = np.diag([0.11, 0.62, 0.68])
 DAMPING = np.array([0.16, 2.2, 0.7])  # quadratic, N m s^2
@@ -31,7 +34,7 @@ def fly_toy(controller, target_fn, seconds, dt=1 / 60, substeps=10, disturbance=
 
 
 def test_step_response_settles_without_large_overshoot():
-    controller = AttitudeController(AttitudeGains(), INERTIA)
+    controller = AttitudeController(GAINS, INERTIA)
     target = rotations.from_euler(0.0, 0.0, math.radians(90.0))
     hist = fly_toy(controller, lambda t: (target, np.zeros(3), np.zeros(3)), 4.0)
     errors = [math.degrees(rotations.angle_between(q, target)) for q, _, _ in hist]
@@ -42,7 +45,7 @@ def test_step_response_settles_without_large_overshoot():
 
 
 def test_tracks_a_full_roll_through_the_quaternion_double_cover():
-    controller = AttitudeController(AttitudeGains(), INERTIA)
+    controller = AttitudeController(GAINS, INERTIA)
     rate = 2 * math.pi / 2.0  # one roll in 2 s
 
     def target(t):
@@ -58,7 +61,7 @@ def test_tracks_a_full_roll_through_the_quaternion_double_cover():
 
 
 def test_integrator_removes_a_constant_disturbance_and_does_not_wind_up():
-    gains = AttitudeGains()
+    gains = GAINS
     controller = AttitudeController(gains, INERTIA)
     hold = (rotations.IDENTITY, np.zeros(3), np.zeros(3))
     hist = fly_toy(controller, lambda t: hold, 6.0, disturbance=np.array([0.5, 0.0, 0.0]))
@@ -70,7 +73,7 @@ def test_integrator_removes_a_constant_disturbance_and_does_not_wind_up():
 
 
 def test_torque_limits_hold():
-    gains = AttitudeGains()
+    gains = GAINS
     controller = AttitudeController(gains, INERTIA)
     far = rotations.from_euler(math.radians(170.0), math.radians(80.0), 0.0)
     torque = controller.update(rotations.IDENTITY, np.zeros(3), far, np.zeros(3), np.zeros(3), 0.02)
@@ -78,7 +81,7 @@ def test_torque_limits_hold():
 
 
 def test_depth_controller_holds_a_toy_buoyant_body():
-    controller = DepthController(DepthGains())
+    controller = DepthController(load_sim_config().depth)
     z, vz, mass, dt = -2.0, 0.0, 16.4, 1 / 60
     for _ in range(600):
         force = controller.update(z, -2.5, vz, dt)
@@ -111,7 +114,7 @@ def test_allocation_saturates_with_attitude_first():
 
 
 def test_flipper_bank_turns_and_flaps_towards_the_command():
-    params = FlipperParams()
+    params = load_sim_config().flippers
     bank = FlipperBank(params)
     down = np.tile([0.0, -10.0], (6, 1))  # thrust straight down: plates point up, q = +pi/2
     for _ in range(60):

@@ -70,3 +70,25 @@ def test_variation_keeps_whole_turns_and_scales_the_rest(tmp_path):
     assert varied[0].duration_s == pytest.approx(1.1)
     assert varied[0].rotation_rad[2] == pytest.approx(g.segments()[0].rotation_rad[2] * 1.05)
     assert varied[1].rotation_rad[0] == g.segments()[1].rotation_rad[0]  # 360 deg stays 360
+
+
+def test_autopilot_file_is_validated(tmp_path):
+    from aqua_sim.simulate import AUTOPILOT_YAML, load_sim_config
+
+    config = load_sim_config()
+    assert config.control_period_max_s <= 0.02 and config.attitude.torque_limit_n_m[1] > 0
+    text = AUTOPILOT_YAML.read_text()
+    edits = {
+        "attitude.rate_p_n_m_s": ("rate_p_n_m_s: [1.6, 6.0, 6.0]", "rate_p_n_m_s: [1, 2]"),
+        "flippers.wobble": ("max_thrust_n:", "wobble: 1\n  max_thrust_n:"),
+        "depth.p_n_m": ("p_n_m: 40.0", "p_n_m: -40.0"),
+        "control_period_max_s": ("control_period_max_s: 0.02", "control_period_max_s: 0.05"),
+    }
+    for field, (old, new) in edits.items():
+        content = text.replace(old, new, 1)
+        assert content != text, field
+        path = tmp_path / f"{field}.yaml"
+        path.write_text(content)
+        with pytest.raises(ConfigError) as info:
+            load_sim_config(path)
+        assert str(path) in str(info.value) and f"'{field}'" in str(info.value), str(info.value)

@@ -1,5 +1,6 @@
 """Hydrostatics and drag of the Aqua model against analytic values (real MuJoCo, no control)."""
 
+import dataclasses
 import math
 
 import mujoco
@@ -7,12 +8,12 @@ import numpy as np
 import pytest
 
 from aqua_sim import hydro, robot, rotations
-from aqua_sim.simulate import AquaPhysics, Clocks, SimConfig
+from aqua_sim.simulate import AquaPhysics, Clocks, load_sim_config
 
 
 def passive(water=None, net_buoyancy_n=0.0, quat=(1, 0, 0, 0), depth_m=3.0):
     water = water or hydro.WaterParams()
-    config = SimConfig(net_buoyancy_n=net_buoyancy_n)
+    config = dataclasses.replace(load_sim_config(), net_buoyancy_n=net_buoyancy_n)
     clocks = Clocks.for_fps(30.0, config.control_period_max_s, 0.002)
     sim = AquaPhysics(water, config, clocks)
     sim.reset((0.0, 0.0, -depth_m), quat)
