@@ -103,6 +103,9 @@ def limit_render_threads(threads: int) -> None:
 
 def _make_gl_context(width: int, height: int):
     global _contexts_made
+    threads = os.environ.get("LP_NUM_THREADS", "")
+    if threads.isdigit() and int(threads) > 0:  # a capped worker: cap OpenCV's pool the same
+        cv2.setNumThreads(int(threads))
     backend = os.environ.get("MUJOCO_GL", GL_BACKEND or "").strip().lower()
     try:
         if backend == "egl":
