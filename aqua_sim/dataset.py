@@ -101,7 +101,7 @@ class GenerationReport:
                          f"worker(s): {rate:.1f} frames/s")
             busy = sum(self.stage_s.values())
             if busy > 0:
-                names = {"setup": "renderer set-up", "rendering": "rendering + image formation"}
+                names = {"setup": "renderer set-up", "image_formation": "image formation"}
                 parts = ", ".join(f"{names.get(k, k)} {100 * v / busy:.0f}%"
                                   for k, v in self.stage_s.items() if v > 0)
                 lines.append(f"worker time: {parts}")

@@ -21,7 +21,7 @@ from aqua_sim import dataset_files as files
 from aqua_sim import video
 from aqua_sim.dataset_plan import ClipJob, clip_generators, jsonable
 
-STAGES = ("simulation", "rendering", "encoding", "writing")  # rendering includes image formation
+STAGES = ("simulation", "rendering", "image_formation", "encoding", "writing")
 # Fault injection for tests of failure handling: clip ids (comma-separated) that fail on purpose.
 FAULT_ENV = "AQUA_SIM_FAULT_CLIPS"
 
@@ -78,6 +78,7 @@ def render_clip(job: ClipJob, gesture, condition, renderer, *, fps: float, video
 
     # 3. Render every frame and encode it; keep camera, box and the extra layers.
     camera_pos, camera_quat, boxes, depth, mask = [], [], [], [], []
+    before = dict(getattr(renderer, "stage_seconds", {}))
     t_render = time.perf_counter()
     with video.VideoWriter(video_path, width=renderer.width, height=renderer.height,
                            fps=fps) as writer:
@@ -108,8 +109,11 @@ def render_clip(job: ClipJob, gesture, condition, renderer, *, fps: float, video
                 depth if depth and depth[0] is not None else None,
                 mask if mask and mask[0] is not None else None))
         timings["writing"] += time.perf_counter() - t_write
-    # The renderer's generator does GL and the underwater image formation per frame.
-    timings["rendering"] = time.perf_counter() - t_render - timings["encoding"] - timings["writing"]
+    # The renderer's generator does GL and the underwater image formation; it times the latter.
+    in_renderer = time.perf_counter() - t_render - timings["encoding"] - timings["writing"]
+    after = getattr(renderer, "stage_seconds", {})
+    timings["image_formation"] = after.get("optics", 0.0) - before.get("optics", 0.0)
+    timings["rendering"] = in_renderer - timings["image_formation"]
     return ClipOutput(frames=writer.num_frames, full_frames=full_frames,
                       variation=jsonable(traj.info.get("variation", {})),
                       sim_warnings=int(traj.info.get("warnings", 0)), timings_s=timings)

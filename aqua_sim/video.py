@@ -21,10 +21,13 @@ import numpy as np
 
 CODEC = "libx264"
 PIX_FMT = "yuv420p"
-# Measured on a rendered 320 x 256 clip (sensor noise makes every frame costly): veryfast ~520
-# frames/s, superfast ~770 at 1.4x the bytes and the same error, ultrafast ~1,030 at 3.6x.
-PRESET = "superfast"
-CRF = 18  # mean absolute error ~2.6 levels on rendered frames; lower is larger
+# Chosen on a rendered 320 x 256 reef clip, whose sensor noise makes every frame costly (one
+# core, frames/s, KiB per 6 s clip, mean absolute error against the rendered frames):
+#   veryfast CRF 18: 241, 2897, 6.29    superfast CRF 23: 511, 1535, 6.50
+#   ultrafast CRF 18: 897, 4261, 6.31   ultrafast CRF 23: 1366, 1591, 6.63
+# The error is mostly the 4:2:0 chroma subsampling, so a higher CRF costs little.
+PRESET = "ultrafast"
+CRF = 23
 CONTAINER_OPTIONS = {"movflags": "+faststart", "fflags": "+bitexact"}
 # x264's macroblock tree reads memory it never wrote (seen on short clips: the same frames gave
 # different bytes in processes with different heap contents); without it the output is a pure

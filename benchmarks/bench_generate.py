@@ -28,27 +28,10 @@ MESSAGES = ("battery_low", "stop", "danger")  # 132, 201 and 229 frames at the n
 
 
 class RenderOnly:
-    """Worker handler: render a pre-simulated trajectory and drop the frames.
-
-    Also times the underwater image formation inside the renderer (by wrapping
-    ``ImageFormation.apply`` in this worker only), to split rendering into GL and optics.
-    """
+    """Worker handler: render a pre-simulated trajectory and drop the frames."""
 
     def __init__(self, size):
-        from aqua_sim import optics
-
         self.size, self.renderer, self.condition = size, None, None
-        self.formation_s = 0.0
-        apply = optics.ImageFormation.apply
-
-        def timed(formation, *args, **kwargs):
-            t0 = time.perf_counter()
-            try:
-                return apply(formation, *args, **kwargs)
-            finally:
-                self.formation_s += time.perf_counter() - t0
-
-        optics.ImageFormation.apply = timed
 
     def __call__(self, payload):
         from aqua_sim.dataset import clip_generators
@@ -61,10 +44,11 @@ class RenderOnly:
                                           layers=(), seed=job.scene_seed)
             self.condition = condition.id
         _, render_rng = clip_generators(job.seed)
-        formation_before = self.formation_s
+        optics_before = self.renderer.stage_seconds["optics"]
         t0 = time.perf_counter()
         frames = sum(1 for _ in self.renderer.render_clip(traj, rng=render_rng))
-        return frames, time.perf_counter() - t0, self.formation_s - formation_before
+        optics = self.renderer.stage_seconds["optics"] - optics_before
+        return frames, time.perf_counter() - t0, optics
 
     def close(self):
         if self.renderer is not None:
@@ -194,13 +178,9 @@ def main() -> None:
     print(f"2 workers / 1 worker:       {med['e2e_2'] / med['e2e_1']:7.2f}x "
           f"(vs 1 worker with LP_NUM_THREADS=1: {med['e2e_2'] / med['e2e_1_lp1']:.2f}x)")
     print("worker time, end-to-end with 2 workers: " + ", ".join(
-        f"{k} {100 * v / busy:.1f}%" for k, v in stages.items() if busy))
-    render_share = stages.get("rendering", 0.0) / busy if busy else 0.0
-    optics = med["optics_share"]
-    print(f"  rendering splits (render-only runs) into GL and the rest {100 * (1 - optics):.0f}% "
-          f"/ image formation {100 * optics:.0f}%: of the worker time about "
-          f"{100 * render_share * (1 - optics):.1f}% GL, {100 * render_share * optics:.1f}% "
-          "image formation")
+        f"{k.replace('_', ' ')} {100 * v / busy:.1f}%" for k, v in stages.items() if busy))
+    print(f"image formation in the render-only runs: {100 * med['optics_share']:.0f}% of "
+          "the renderer's time")
     print(f"default dataset: {total} frames -> {total / med['e2e_2'] / 60:.1f} min projected "
           "at the 2-worker end-to-end rate")
     print(f"load after: {os.getloadavg()[0]:.2f}")
