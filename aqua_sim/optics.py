@@ -163,7 +163,7 @@ class MarineSnow:
         current_m_s: np.ndarray,
         centre_m: np.ndarray,
         box_half_m: float = 4.0,
-        max_particles: int = 2500,
+        max_particles: int = 1500,
     ):
         volume = (2 * box_half_m) ** 3
         if density_per_m3 * volume > max_particles:  # dense water: a smaller box (m)

@@ -103,18 +103,20 @@ def main(argv=None) -> int:
           f"{os.cpu_count()} cores, {_uptime()}")  # fmt: skip
 
     if args.processes > 1:
-        # Both measured in spawned workers, so this process never makes a GL context.
+        # Measured in spawned workers (this process never makes a GL context), alternating
+        # "one alone" and "all side by side" rounds so that outside load hits both alike.
         ctx = multiprocessing.get_context("spawn")
-        jobs = [(cid, size, args.frames, args.repeats) for cid in ids]
-        with ctx.Pool(1) as pool:
-            alone = pool.map(_worker, jobs)
-        with ctx.Pool(args.processes) as pool:  # every job once per process, side by side
-            side = pool.map(_worker, [job for job in jobs for _ in range(args.processes)])
-        fps_alone = statistics.median(1e3 / m["total"] for m in alone)
-        fps_side = args.processes * statistics.median(1e3 / m["total"] for m in side)
+        jobs = [(cid, size, args.frames, 1) for cid in ids]
+        alone, side = [], []
+        with ctx.Pool(1) as one, ctx.Pool(args.processes) as many:
+            for _ in range(args.repeats):
+                alone += [1e3 / m["total"] for m in one.map(_worker, jobs)]
+                both = many.map(_worker, [job for job in jobs for _ in range(args.processes)])
+                side += [args.processes * 1e3 / m["total"] for m in both]
+        fps_alone, fps_side = statistics.median(alone), statistics.median(side)
         print(f"1 process: {fps_alone:.1f} frames/s; {args.processes} processes side by side: "
-              f"{fps_side:.1f} frames/s in total ({fps_side / fps_alone:.2f}x); "
-              f"median over {len(jobs)} conditions; {_uptime()}")  # fmt: skip
+              f"{fps_side:.1f} frames/s in total ({fps_side / fps_alone:.2f}x); medians over "
+              f"{len(jobs)} conditions x {args.repeats} rounds; {_uptime()}")  # fmt: skip
         return 0
 
     if args.quality:
