@@ -68,7 +68,7 @@ import numpy as np
 
 from aqua_sim.conditions import CameraSpec, Condition
 from aqua_sim.optics import ImageFormation, MarineSnow, PinholeCamera, WaterOptics
-from aqua_sim.robot import AQUA_XML, ROOT_JOINT
+from aqua_sim.robot import AQUA_XML
 from aqua_sim.scene import RENDER_MESH_CELLS, ROBOT_GEOM_GROUP, ArenaScene, compose_scene
 from aqua_sim.trajectory import Trajectory
 
@@ -191,10 +191,12 @@ def plan_camera(
     fps: float,
     z_limits_m: tuple[float, float],
     rng: np.random.Generator,
+    xy_limits_m: tuple[float, float] = (np.inf, np.inf),
 ) -> CameraPath:
     """Where the listener hovers and looks, every frame: at a distance and viewpoint drawn from
     ``cam``, station-keeping on a smoothed track of the speaker with slow drift and bob, and
-    aiming at a faster-smoothed track so the speaker stays in frame."""
+    aiming at a faster-smoothed track so the speaker stays in frame. The camera stays within
+    ``z_limits_m`` (lowest, highest) and within +-``xy_limits_m`` (pool walls)."""
     n = len(speaker_pos_m)
     t = np.arange(n) / fps
     distance = float(rng.uniform(*cam.distance_m))
@@ -224,6 +226,7 @@ def plan_camera(
     rng_m = np.linalg.norm(rel, axis=1, keepdims=True)
     pos = np.where(rng_m < _MIN_RANGE_M, speaker_pos_m + rel / rng_m * _MIN_RANGE_M, pos)
     pos[:, 2] = np.clip(pos[:, 2], lo, hi)
+    pos[:, :2] = np.clip(pos[:, :2], -np.asarray(xy_limits_m), np.asarray(xy_limits_m))
     jitter = math.radians(cam.jitter_deg)
     yaw_j, pitch_j, roll_j = (_wobble(rng, t, jitter, 0.2, 0.8) for _ in range(3))
     rot = np.empty((n, 3, 3))
@@ -341,7 +344,6 @@ class ClipRenderer:
         self._cam.fixedcamid = self._cam_id = m.camera(self.scene.camera_name).id
         prefix = self.scene.robot_prefix
         self._qpos_src, self._qpos_dst, self._robot_nq = _robot_qpos_map(m, prefix)
-        self._root_qpos = int(m.joint(prefix + ROOT_JOINT).qposadr[0])
         self._robot_geoms = self.scene.robot_geom_ids()
         self._box_geom, self._box_pts = _robot_points(m, self._robot_geoms)
         self.camera = PinholeCamera(width, height, math.radians(condition.camera.fovy_deg))
@@ -358,6 +360,8 @@ class ClipRenderer:
         self._raw_robot = np.empty((height, width), np.float32)
         #: Seconds spent per stage since construction (benchmarks read these; no effect on output).
         self.stage_seconds = dict.fromkeys(("gl", "mask", "box", "optics"), 0.0)
+        #: The listener's path of the latest clip (viewpoint, distance, poses), for metadata.
+        self.last_path: CameraPath | None = None
 
     # -- lifecycle -----------------------------------------------------------------------------
 
@@ -429,8 +433,10 @@ class ClipRenderer:
             )
         cond = self.condition
         path = plan_camera(
-            cond.camera, traj.pos_m, traj.quat, traj.fps, self.scene.camera_z_limits_m, rng
-        )
+            cond.camera, traj.pos_m, traj.quat, traj.fps, self.scene.camera_z_limits_m, rng,
+            self.scene.camera_xy_limits_m,
+        )  # fmt: skip
+        self.last_path = path
         snow = None
         if cond.visibility.marine_snow_per_m3 > 0:
             snow = MarineSnow(
@@ -448,6 +454,7 @@ class ClipRenderer:
         clock = self.stage_seconds
         for k in range(traj.num_frames):
             t0 = time.perf_counter()
+            self._gl.make_current()  # another renderer may have drawn since the last frame
             d.qpos[self._qpos_dst] = traj.qpos[k][self._qpos_src]
             m.cam_pos[self._cam_id] = path.pos_m[k]
             m.cam_quat[self._cam_id] = path.quat[k]

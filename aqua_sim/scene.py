@@ -43,6 +43,7 @@ TEXTURE_PX = 256
 #: The camera stays this far under the surface and above the floor (m).
 SURFACE_MARGIN_M = 0.5
 FLOOR_MARGIN_M = FLOOR_OBJECT_MAX_HEIGHT_M + 0.4
+WALL_MARGIN_M = 0.6
 #: Depth-buffer range as multiples of the model extent (MuJoCo's convention).
 _EXTENT_M = 10.0
 _ZNEAR_M, _ZFAR_M = 0.05, 250.0
@@ -329,6 +330,7 @@ class ArenaScene:
     condition: Condition
     floor_z_m: float
     camera_z_limits_m: tuple[float, float]  # (lowest, highest) the listener may hover
+    camera_xy_limits_m: tuple[float, float]  # and its |x|, |y| limits (inside pool walls)
     placements: tuple[Placement, ...]
     robot_prefix: str = ROBOT_PREFIX
     camera_name: str = CAMERA_NAME
@@ -514,6 +516,7 @@ def compose_scene(
         condition=c,
         floor_z_m=floor_z,
         camera_z_limits_m=(z_lo, -SURFACE_MARGIN_M),
+        camera_xy_limits_m=(float(half[0]) - WALL_MARGIN_M, float(half[1]) - WALL_MARGIN_M),
         placements=tuple(placements),
     )
 

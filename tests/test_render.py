@@ -372,3 +372,42 @@ def test_thinned_robot_meshes_look_like_the_full_ones():
     full, thin = masks
     assert faces[1] < faces[0] / 2
     assert (full & thin).sum() / (full | thin).sum() > 0.97
+
+
+def test_two_renderers_interleaved_give_the_same_frames_as_one_at_a_time():
+    a_cond, b_cond = CONDITIONS["pool_dive_well"], CONDITIONS["lake_weed_bed"]
+    a_traj = _head(_trajectory("yes", a_cond.id, 4.0), 3)
+    b_traj = _head(_trajectory("yes", b_cond.id, 4.0), 3)
+    alone_a, alone_b = _render(a_cond, a_traj), _render(b_cond, b_traj)
+    with (
+        ClipRenderer(a_cond, W, H, scene_rng=np.random.default_rng(1), layers={"mask"}) as ra,
+        ClipRenderer(b_cond, W, H, scene_rng=np.random.default_rng(1), layers={"mask"}) as rb,
+    ):
+        pairs = zip(
+            ra.render_clip(a_traj, np.random.default_rng(2)),
+            rb.render_clip(b_traj, np.random.default_rng(2)),
+            strict=True,
+        )
+        for k, (fa, fb) in enumerate(pairs):
+            assert np.array_equal(fa.rgb, alone_a[k].rgb)
+            assert np.array_equal(fb.rgb, alone_b[k].rgb)
+        assert ra.last_path.viewpoint in a_cond.camera.viewpoints
+
+
+def test_the_listener_stays_inside_the_pool():
+    c = CONDITIONS["pool_night_lit"]
+    scene = compose_scene(c, np.random.default_rng(0), W, H)
+    limits = np.array(scene.camera_xy_limits_m)
+    assert (limits < np.array(c.arena.half_size_m)).all()
+    n = 20  # the speaker hovering by the side wall; a side view would put the camera behind it
+    speaker = np.tile([0.0, limits[1] - 0.5, -c.start_depth_m], (n, 1))
+    quat = np.tile([1.0, 0, 0, 0], (n, 1))
+    cam = dataclasses.replace(c.camera, viewpoints=("side",), distance_m=(3.0, 3.0))
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        path = plan_camera(cam, speaker, quat, 10.0, scene.camera_z_limits_m, rng, tuple(limits))
+        assert (np.abs(path.pos_m[:, :2]) <= limits + 1e-9).all()
+        forward = -path.rot[:, :, 2]
+        to_speaker = speaker - path.pos_m
+        to_speaker /= np.linalg.norm(to_speaker, axis=1, keepdims=True)
+        assert (np.einsum("ni,ni->n", forward, to_speaker) > math.cos(math.radians(5))).all()
