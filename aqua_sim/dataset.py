@@ -224,7 +224,8 @@ def generate_dataset(
     ``gestures`` and ``conditions`` are ids (file stems; None: all). ``max_duration_s`` cuts
     every clip to its first seconds: the gesture is truncated, not sped up (for quick tests).
     Raises :class:`DatasetError` for bad arguments or a refused ``out_dir``; clip failures do not
-    raise, they are in the report.
+    raise, they are in the report. Workers are started with ``spawn``, which re-imports the
+    calling script: call this under ``if __name__ == "__main__":`` in a script.
     """
     # 1. Check the arguments before touching anything.
     size = check_size(size)
