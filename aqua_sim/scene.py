@@ -452,16 +452,17 @@ def compose_scene(
     if arena.walls:
         wall_rgb = _tinted(make_texture(arena.wall_texture, rng), arena.wall_tint)
         _add_textured_material(spec, "wall", wall_rgb, arena.wall_texture_size_m, specular=0.1)
-        h = -floor_z / 2
-        for name, pos, size in (
-            ("wall_north", [half[0] + 0.1, 0, floor_z + h], [0.1, half[1] + 0.2, h]),
-            ("wall_south", [-half[0] - 0.1, 0, floor_z + h], [0.1, half[1] + 0.2, h]),
-            ("wall_west", [0, half[1] + 0.1, floor_z + h], [half[0] + 0.2, 0.1, h]),
-            ("wall_east", [0, -half[1] - 0.1, floor_z + h], [half[0] + 0.2, 0.1, h]),
+        # Planes facing into the pool (boxes would smear the texture along their height).
+        h, r = -floor_z / 2, math.sqrt(0.5)
+        for name, pos, quat, size in (
+            ("wall_north", [half[0], 0, floor_z + h], [r, 0, -r, 0], [h, half[1], _PLANE_GRID_M]),
+            ("wall_south", [-half[0], 0, floor_z + h], [r, 0, r, 0], [h, half[1], _PLANE_GRID_M]),
+            ("wall_west", [0, half[1], floor_z + h], [r, r, 0, 0], [half[0], h, _PLANE_GRID_M]),
+            ("wall_east", [0, -half[1], floor_z + h], [r, -r, 0, 0], [half[0], h, _PLANE_GRID_M]),
         ):
             world.add_geom(
-                name=name, type=mujoco.mjtGeom.mjGEOM_BOX, pos=pos, size=size, material="wall",
-                group=ARENA_GEOM_GROUP, contype=0, conaffinity=0,
+                name=name, type=mujoco.mjtGeom.mjGEOM_PLANE, pos=pos, quat=quat, size=size,
+                material="wall", group=ARENA_GEOM_GROUP, contype=0, conaffinity=0,
             )  # fmt: skip
     # The surface seen from below: bright where the sky shows through (Snell's window).
     surface_rgb = _tinted(make_texture("sand", rng), (0.75, 0.95, 1.1))
