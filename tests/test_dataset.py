@@ -371,6 +371,13 @@ def test_killed_run_resumed_equals_uninterrupted(reference, tmp_path):
     assert _tree(out) == _tree(reference)
 
 
+def test_the_worker_count_does_not_change_the_output(reference, tmp_path):
+    report = dataset.generate_dataset(tmp_path / "one", conditions=_tiny_conditions(),
+                                      workers=1, progress=False, **TINY)
+    assert report.ok and report.workers == 1
+    assert _tree(tmp_path / "one") == _tree(reference)  # reference: 2 workers
+
+
 def test_rerun_skips_finished_clips_and_changes_nothing(reference):
     before = _tree(reference)
     report = dataset.generate_dataset(reference, conditions=_tiny_conditions(), workers=2,
