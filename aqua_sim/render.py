@@ -66,7 +66,7 @@ import cv2
 import mujoco
 import numpy as np
 
-from aqua_sim.conditions import CameraSpec, Condition
+from aqua_sim.conditions import CAMERA_DISTANCE_LIMITS_M, CameraSpec, Condition
 from aqua_sim.optics import ImageFormation, MarineSnow, PinholeCamera, WaterOptics
 from aqua_sim.robot import AQUA_XML
 from aqua_sim.scene import RENDER_MESH_CELLS, ROBOT_GEOM_GROUP, ArenaScene, compose_scene
@@ -172,7 +172,6 @@ _VIEWS = {
 }
 _AIM_TAU_S = 0.35  # the listener's gaze follows the speaker with this lag
 _STATION_TAU_S = 2.5  # and its station-keeping follows more slowly
-_MIN_RANGE_M = 1.2
 
 
 @dataclasses.dataclass(frozen=True)
@@ -221,10 +220,11 @@ def plan_camera(
     for axis in range(3):
         pos[:, axis] += _wobble(rng, t, cam.drift_m, 0.03, 0.15)
     pos[:, 2] += _wobble(rng, t, cam.bob_m, 0.2, 0.5)
-    # Back off if the speaker swims at the camera; stay in the water column.
+    # Back off if the speaker swims at the camera, close in if it swims away; stay in the water
+    # column (and inside pool walls).
     rel = pos - speaker_pos_m
     rng_m = np.linalg.norm(rel, axis=1, keepdims=True)
-    pos = np.where(rng_m < _MIN_RANGE_M, speaker_pos_m + rel / rng_m * _MIN_RANGE_M, pos)
+    pos = speaker_pos_m + rel / rng_m * np.clip(rng_m, *CAMERA_DISTANCE_LIMITS_M)
     pos[:, 2] = np.clip(pos[:, 2], lo, hi)
     pos[:, :2] = np.clip(pos[:, :2], -np.asarray(xy_limits_m), np.asarray(xy_limits_m))
     jitter = math.radians(cam.jitter_deg)

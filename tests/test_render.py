@@ -99,7 +99,7 @@ def test_the_camera_keeps_the_speaker_in_frame_through_every_gesture(gesture):
     seen = [_in_view(f) and f.mask.sum() > 0 for f in frames]
     assert all(seen), f"speaker out of frame at frames {np.flatnonzero(~np.array(seen))}"
     for f, pos in zip(frames, traj.pos_m, strict=True):
-        assert 1.0 <= np.linalg.norm(f.camera_pos_m - pos) <= 6.0
+        assert 1.4 <= np.linalg.norm(f.camera_pos_m - pos) <= 5.1
         assert f.camera_pos_m[2] <= -0.5 + 1e-9
 
 
