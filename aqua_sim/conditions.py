@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from aqua_sim import ENVIRONMENTS_DIR
+from aqua_sim import ENVIRONMENTS_DIR, REPO_ROOT
 from aqua_sim.config import ConfigError, Fields, load_yaml
 from aqua_sim.hydro import WaterParams
 
@@ -163,7 +163,7 @@ class Condition:
     camera: CameraSpec
     sensor: SensorSpec
     quality: QualitySpec
-    source: str  # the YAML file, or "sampled" for --random-conditions
+    source: str  # the YAML file (relative to the repository), or "sampled"
 
     @property
     def floor_z_m(self) -> float:
@@ -447,7 +447,11 @@ def parse_condition(root: Fields, condition_id: str, source: str) -> Condition:
 def load_condition(path: Path | str) -> Condition:
     """Reads and validates ``environments/<id>.yaml``; the id is the file stem."""
     path = Path(path)
-    return parse_condition(load_yaml(path), path.stem, str(path))
+    try:  # relative to the repository, so resolved configs do not depend on the checkout
+        source = str(path.resolve().relative_to(REPO_ROOT))
+    except ValueError:
+        source = str(path)
+    return parse_condition(load_yaml(path), path.stem, source)
 
 
 def load_conditions(directory: Path | str = ENVIRONMENTS_DIR) -> dict[str, Condition]:

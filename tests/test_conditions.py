@@ -221,3 +221,8 @@ def test_sampled_conditions_are_deterministic_valid_and_inside_the_priors():
     assert sample_conditions(0, np.random.default_rng(0)) == []
     with pytest.raises(ValueError):
         sample_conditions(-1, np.random.default_rng(0))
+
+
+def test_resolved_config_does_not_depend_on_the_checkout():
+    c = load_conditions()["reef_open_blue"]
+    assert c.to_dict()["source"] == "environments/reef_open_blue.yaml"
