@@ -152,7 +152,8 @@ class MarineSnow:
 
     They fill a cube of half-size ``box_half_m`` that wraps around the camera, so the density is
     the same wherever the camera goes and a particle keeps its place in the water from one frame
-    to the next.
+    to the next. Dense water gets a smaller cube (at most ``max_particles``): far particles are
+    lost in the veiling light anyway.
     """
 
     def __init__(
@@ -232,7 +233,7 @@ class ImageFormation:
         self._k_down = np.zeros(3, np.float32) if k is None else k.astype(np.float32)
         self._b_inf = optics.b_inf.astype(np.float32)
         self._snow_rgb = np.clip(1.5 * self._b_inf + 0.25, 0, 1).astype(np.float32)
-        # Planar (one (H, W) array per channel): numpy is slow on a trailing axis of 3.
+        # Channels stacked first, (3, H, W): numpy is slow on a trailing axis of 3.
         self._planes = np.empty((3, h, w), np.float32)
         self._planes2 = np.empty((3, h, w), np.float32)
         self._planes_tmp = np.empty((3, h, w), np.float32)

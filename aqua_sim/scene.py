@@ -385,7 +385,7 @@ _FOOTPRINT_PER_SIZE = {
 }
 
 
-def _place(rng, obj: ObjectSpec, arena_half: np.ndarray, floor_z: float, walls: bool):
+def _place(rng, obj: ObjectSpec, arena_half: np.ndarray, floor_z: float):
     """Count and positions of one object kind, kept out of the swimming volume."""
     out = []
     count = int(rng.integers(obj.count[0], obj.count[1] + 1))
@@ -481,7 +481,7 @@ def compose_scene(
         if obj.kind == "lane_rope":
             placements += _lane_ropes(spec, rng, obj, i, half)
             continue
-        for k, p in enumerate(_place(rng, obj, half, floor_z, arena.walls)):
+        for k, p in enumerate(_place(rng, obj, half, floor_z)):
             name = f"{obj.kind}_{i}_{k}"
             mesh = object_mesh(obj.kind, p.size_m, rng)
             spec.add_mesh(
