@@ -69,7 +69,7 @@ import numpy as np
 from aqua_sim.conditions import CAMERA_DISTANCE_LIMITS_M, CameraSpec, Condition
 from aqua_sim.optics import ImageFormation, MarineSnow, PinholeCamera, WaterOptics
 from aqua_sim.robot import AQUA_XML
-from aqua_sim.scene import RENDER_MESH_CELLS, ROBOT_GEOM_GROUP, ArenaScene, compose_scene
+from aqua_sim.scene import ROBOT_GEOM_GROUP, ArenaScene, compose_scene
 from aqua_sim.trajectory import Trajectory
 
 LAYERS = frozenset({"depth", "mask"})
@@ -304,10 +304,7 @@ class ClipRenderer:
         *,
         scene_rng: np.random.Generator,
         layers: frozenset[str] = frozenset(),
-        render_mesh_cells=RENDER_MESH_CELLS,
     ):
-        """``render_mesh_cells``: how finely the robot's meshes are kept for rendering (see
-        ``scene.robot_spec``); None renders the full physics meshes."""
         if not isinstance(scene_rng, np.random.Generator):
             raise TypeError("scene_rng must be a numpy.random.Generator")
         layers = frozenset(layers)
@@ -316,9 +313,7 @@ class ClipRenderer:
         if not (16 <= width <= 4096 and 16 <= height <= 4096):
             raise ValueError(f"image size {width}x{height} outside 16-4096 px")
         self.condition, self.width, self.height, self.layers = condition, width, height, layers
-        self.scene: ArenaScene = compose_scene(
-            condition, scene_rng, width, height, render_mesh_cells=render_mesh_cells
-        )
+        self.scene: ArenaScene = compose_scene(condition, scene_rng, width, height)
         m = self.model = self.scene.model
         self.data = mujoco.MjData(m)
         self._gl = _make_gl_context(width, height)

@@ -33,7 +33,7 @@ from aqua_sim.conditions import (
     Condition,
     ObjectSpec,
 )
-from aqua_sim.robot import AQUA_DIR, AQUA_XML, HULL_BODY
+from aqua_sim.robot import AQUA_XML, HULL_BODY
 
 ROBOT_PREFIX = "speaker/"
 CAMERA_NAME = "listener"
@@ -268,45 +268,9 @@ def object_mesh(kind: str, size_m: float, rng: np.random.Generator) -> trimesh.T
 
 # ------------------------------------------------------------------ the robot, for rendering
 
-#: Clusters per axis when the robot's meshes are thinned for rendering. The physics meshes have
-#: 20 k (hull) and 6 x 5 k (flippers) faces, most of them smaller than a pixel at 320 x 256, and
-#: llvmpipe pays for every one: about 4-5 of the 7-9 ms of a frame. ~1.3 k faces each look the
-#: same at dataset sizes (compare with the full meshes at 1.5 m in the tests).
-RENDER_MESH_CELLS = (32, 16, 12)
-
-
-def decimate(vertices: np.ndarray, faces: np.ndarray, cells) -> tuple[np.ndarray, np.ndarray]:
-    """Vertex-clustering simplification: vertices sharing a cell of a (cells) grid over the
-    bounding box merge at their mean; collapsed and repeated faces are dropped."""
-    lo, hi = vertices.min(0), vertices.max(0)
-    cells = np.asarray(cells)
-    size = np.where(hi > lo, (hi - lo) / cells, 1.0)
-    key = np.minimum(((vertices - lo) / size).astype(np.int64), cells - 1)
-    _, cluster, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-    cluster = cluster.ravel()
-    merged = np.zeros((len(counts), 3))
-    np.add.at(merged, cluster, vertices)
-    merged /= counts[:, None]
-    f = cluster[faces]
-    f = f[(f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2])]
-    return merged, np.unique(f, axis=0)
-
-
-def robot_spec(render_mesh_cells=RENDER_MESH_CELLS) -> mujoco.MjSpec:
-    """aqua.xml with its meshes thinned for rendering (``None``: the full meshes)."""
-    spec = mujoco.MjSpec.from_file(str(AQUA_XML))
-    if render_mesh_cells is None:
-        return spec
-    for mesh in spec.meshes:
-        full = trimesh.load_mesh(AQUA_DIR / spec.meshdir / mesh.file)
-        verts, faces = decimate(
-            np.asarray(full.vertices), np.asarray(full.faces), render_mesh_cells
-        )
-        mesh.file = ""
-        mesh.uservert = verts.ravel().tolist()
-        mesh.userface = faces.ravel().tolist()
-        mesh.inertia = _SHELL_INERTIA  # clustering may open tiny holes; rendering does not care
-    return spec
+def robot_spec() -> mujoco.MjSpec:
+    """The robot from aqua.xml, ready to attach into an arena."""
+    return mujoco.MjSpec.from_file(str(AQUA_XML))
 
 
 # ------------------------------------------------------------------ composition
@@ -418,14 +382,12 @@ def compose_scene(
     rng: np.random.Generator,
     width: int,
     height: int,
-    *,
-    render_mesh_cells=RENDER_MESH_CELLS,
 ) -> ArenaScene:
     """Builds and compiles the scene of one condition; ``rng`` draws textures and objects."""
     c, arena = condition, condition.arena
     floor_z = c.floor_z_m
     half = np.asarray(arena.half_size_m, float)
-    robot = robot_spec(render_mesh_cells)
+    robot = robot_spec()
     spec = mujoco.MjSpec()
     spec.modelname = f"aqua_{c.id}"
     spec.option.timestep = robot.option.timestep

@@ -356,24 +356,6 @@ def test_viewpoints(view):
     np.testing.assert_allclose(q.reshape(3, 3), path.rot[0], atol=1e-9)
 
 
-def test_thinned_robot_meshes_look_like_the_full_ones():
-    """Rendering uses the robot's meshes thinned by vertex clustering; close up (1.5 m, 320 x 256)
-    the silhouette matches the full physics meshes."""
-    c = _staged("pool_training_tank", 1.5)
-    traj = _head(_trajectory("yes", c.id, 4.0), 4)
-    masks, faces = [], []
-    for cells in (None, render.RENDER_MESH_CELLS):
-        with ClipRenderer(
-            c, 320, 256, scene_rng=np.random.default_rng(0), layers=frozenset({"mask"}),
-            render_mesh_cells=cells,
-        ) as r:  # fmt: skip
-            masks.append(np.array([f.mask for f in r.render_clip(traj, np.random.default_rng(0))]))
-            faces.append(r.model.nmeshface)
-    full, thin = masks
-    assert faces[1] < faces[0] / 2
-    assert (full & thin).sum() / (full | thin).sum() > 0.97
-
-
 def test_two_renderers_interleaved_give_the_same_frames_as_one_at_a_time():
     a_cond, b_cond = CONDITIONS["pool_dive_well"], CONDITIONS["lake_weed_bed"]
     a_traj = _head(_trajectory("yes", a_cond.id, 4.0), 3)

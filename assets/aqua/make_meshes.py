@@ -26,7 +26,7 @@ _DOME_HEIGHT_M = 0.03
 _FLIPPER_SIZE_M = (0.16, 0.05, 0.003)
 
 
-def _superellipsoid(half_extents, exponent, subdivisions=5):
+def _superellipsoid(half_extents, exponent, subdivisions=4):
     """Maps an icosphere onto a rounded box: watertight, smooth corners."""
     sphere = trimesh.creation.icosphere(subdivisions=subdivisions)
     n = sphere.vertices
@@ -57,9 +57,9 @@ def make_dome():
     base_radius = np.sqrt(h * (2 * r - h))
     # Profile in (radial, axial): axis point on the flat face, rim, arc up to the apex on the axis.
     start = np.arcsin(base_radius / r)
-    arc = np.linspace(start, 0.0, 24)
+    arc = np.linspace(start, 0.0, 12)
     profile = np.vstack([[0.0, 0.0], np.c_[r * np.sin(arc), r * np.cos(arc) - (r - h)]])
-    mesh = trimesh.creation.revolve(profile, sections=48)  # axis = +z
+    mesh = trimesh.creation.revolve(profile, sections=32)  # axis = +z
     mesh.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, (0, 1, 0)))  # z -> x
     assert mesh.is_watertight, "dome mesh must be closed"
     return mesh
@@ -68,7 +68,7 @@ def make_dome():
 def make_flipper():
     """Thin rounded plate with its hinge edge at the origin, extending aft along -x."""
     length, span, thickness = _FLIPPER_SIZE_M
-    plate = _superellipsoid((length / 2, span / 2, thickness / 2), 0.2, subdivisions=4)
+    plate = _superellipsoid((length / 2, span / 2, thickness / 2), 0.2, subdivisions=2)
     plate.apply_translation((-length / 2, 0.0, 0.0))
     assert plate.is_watertight, "flipper mesh must be closed"
     return plate
