@@ -166,6 +166,14 @@ def main() -> None:
               f"{runs['e2e_1'][-1]:.1f} (LP_NUM_THREADS=1: {runs['e2e_1_lp1'][-1]:.1f}), "
               f"render-only 2 workers {wall_fps:.1f} frames/s; load {os.getloadavg()[0]:.2f}")
     med = {k: statistics.median(v) for k, v in runs.items()}
+    # Ratios within a round (the configurations of a round run back to back), then the median:
+    # less exposed to other jobs' load moving between rounds than a ratio of medians.
+    round_ratio = statistics.median(a / b for a, b in zip(runs["e2e_2"], runs["render_2"],
+                                                          strict=True))
+    round_speedup = statistics.median(a / b for a, b in zip(runs["e2e_2"], runs["e2e_1"],
+                                                            strict=True))
+    round_speedup_lp1 = statistics.median(a / b for a, b in zip(runs["e2e_2"], runs["e2e_1_lp1"],
+                                                                strict=True))
     busy = sum(stages.values())
     total = dataset_frames()
     print(f"\nclips: {len(messages) * len(conditions)}, frames per run: {frames}")
@@ -174,13 +182,16 @@ def main() -> None:
           f"(with LP_NUM_THREADS=1: {med['e2e_1_lp1']:.1f})")
     print(f"render-only, 2 workers:     {med['render_2']:7.1f} frames/s "
           f"(per busy worker: {med['render_core']:.1f})")
-    print(f"end-to-end / render-only:   {100 * med['e2e_2'] / med['render_2']:7.1f} %")
-    print(f"2 workers / 1 worker:       {med['e2e_2'] / med['e2e_1']:7.2f}x "
-          f"(vs 1 worker with LP_NUM_THREADS=1: {med['e2e_2'] / med['e2e_1_lp1']:.2f}x)")
+    print(f"end-to-end / render-only:   {100 * round_ratio:7.1f} % (median of per-round ratios)")
+    print(f"2 workers / 1 worker:       {round_speedup:7.2f}x "
+          f"(vs 1 worker with LP_NUM_THREADS=1: {round_speedup_lp1:.2f}x; per-round medians)")
     print("worker time, end-to-end with 2 workers: " + ", ".join(
         f"{k.replace('_', ' ')} {100 * v / busy:.1f}%" for k, v in stages.items() if busy))
     print(f"image formation in the render-only runs: {100 * med['optics_share']:.0f}% of "
           "the renderer's time")
+    renderer = sum(stages.get(k, 0.0) for k in ("setup", "rendering", "image_formation"))
+    print(f"end-to-end / render-only from worker time (setup + rendering + image formation over "
+          f"all stages; robust to outside load): {100 * renderer / busy:.1f} %")
     print(f"default dataset: {total} frames -> {total / med['e2e_2'] / 60:.1f} min projected "
           "at the 2-worker end-to-end rate")
     print(f"load after: {os.getloadavg()[0]:.2f}")
