@@ -34,6 +34,7 @@ import av
 import numpy as np
 import torch
 import torch.nn.functional as F
+from av.video.reformatter import VideoReformatter
 from torch.utils.data import Dataset, Sampler
 
 # Kinetics models of 3D-ResNets-PyTorch take pixels in [0, 255] minus this mean, no std
@@ -181,9 +182,13 @@ def read_split(root: Path, split: str, classes: Sequence[str]) -> list[ClipRecor
 
 
 def working_size(width: int, height: int, crop_px: int) -> tuple[int, int]:
-    """Frame size (w, h) to decode to: short side ``crop_px / 0.875``, aspect kept, capped."""
+    """Frame size (w, h) to decode to: short side ``crop_px / 0.875``, aspect kept.
+
+    Never larger than the source, unless the source is smaller than a crop: then its short
+    side is scaled up to ``crop_px``.
+    """
     short = min(width, height)
-    target = min(short, int(round(crop_px / TEST_RESIZE_RATIO)))
+    target = max(crop_px, min(short, int(round(crop_px / TEST_RESIZE_RATIO))))
     scale = target / short
     return max(crop_px, int(round(width * scale))), max(crop_px, int(round(height * scale)))
 
@@ -211,13 +216,23 @@ def decode_frames(path: Path, indices: np.ndarray | None, *, crop_px: int) -> np
                 raise VideoDecodeError(f"{path} has no video stream")
             stream = container.streams.video[0]
             stream.thread_count = 1  # one DataLoader worker per core already
+            # Our own single-threaded scaler: swscale's default thread pool, once made in a
+            # parent, deadlocks DataLoader workers forked from it.
+            scaler = VideoReformatter()
             size = None
             for i, frame in enumerate(container.decode(stream)):
                 decoded = i + 1
                 if size is None:
                     size = working_size(frame.width, frame.height, crop_px)
                 if wanted is None or i in wanted:
-                    kept[i] = frame.to_ndarray(format="rgb24", width=size[0], height=size[1])
+                    kept[i] = scaler.reformat(
+                        frame,
+                        width=size[0],
+                        height=size[1],
+                        format="rgb24",
+                        interpolation="AREA",
+                        threads=1,
+                    ).to_ndarray()
                 if last is not None and i >= last:
                     break
     except av.FFmpegError as exc:
@@ -441,7 +456,8 @@ class TrainClips(Dataset):
         )
         frames = decode_frames(record.path, indices, crop_px=self.crop_px)
         partner = self.partners[record.label_id]
-        flip = partner is not None and bool(rng.random() < 0.5)
+        # Drawn for every clip, so the crop that follows is the same with flipping on or off.
+        flip = bool(rng.random() < 0.5) and partner is not None
         label = partner if flip else record.label_id
         return self.transform(frames, rng=rng, flip=flip), label
 

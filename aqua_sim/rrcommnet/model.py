@@ -116,8 +116,8 @@ VARIANTS: dict[str, RRCommNetConfig] = {
         frame_step=2,
         crop_px=64,
     ),
-    # For smoke runs and tests: seconds per epoch on a handful of clips.
-    # Three stages, so that 32 px crops keep 2 x 2 positions for the last batch norms.
+    # For smoke runs and tests (seconds per epoch on a handful of clips): three stages, so the
+    # last batch norms still see 3 x 3 positions per clip at 48 px.
     "rrcommnet-tiny": RRCommNetConfig(
         blocks_per_stage=(1, 1, 1),
         stem_channels=8,
@@ -128,8 +128,8 @@ VARIANTS: dict[str, RRCommNetConfig] = {
         num_heads=4,
         ffn_width=64,
         num_frames=8,
-        frame_step=1,
-        crop_px=32,
+        frame_step=2,
+        crop_px=48,
     ),
 }
 DEFAULT_CPU_VARIANT = "rrcommnet-cpu"
@@ -341,7 +341,7 @@ def load_pretrained_backbone(model: RRCommNet, path: str | Path) -> dict[str, li
 
     Accepts a bare state dict or one under ``"state_dict"``, keys with or without the
     ``module.`` prefix that ``DataParallel`` adds. The checkpoint's classifier (``fc.*``) and
-    the replaced last bottleneck, when its shapes differ, are skipped; any other missing key or
+    the replaced last bottleneck, unless all its shapes fit, are skipped; any other missing key or
     shape mismatch is an error naming the file, since it means the checkpoint does not fit this
     variant. Returns ``{"loaded": [...], "skipped": [...]}``.
     """
@@ -359,18 +359,21 @@ def load_pretrained_backbone(model: RRCommNet, path: str | Path) -> dict[str, li
 
     own = model.backbone.state_dict()
     head_prefix = model.backbone.head_block_name + "."
+    # The replaced last block is taken whole or not at all (never its counters alone).
+    head_fits = all(
+        k in state and state[k].shape == v.shape
+        for k, v in own.items()
+        if k.startswith(head_prefix)
+    )
     loaded, skipped, problems = [], [], []
     for key, value in state.items():
-        if key not in own:
-            skipped.append(key)  # fc.*, or blocks deeper than this variant
+        if key not in own or (key.startswith(head_prefix) and not head_fits):
+            skipped.append(key)  # fc.*, the replaced last block, blocks this variant lacks
             continue
         if own[key].shape != value.shape:
-            if key.startswith(head_prefix):
-                skipped.append(key)
-            else:
-                problems.append(
-                    f"{key}: checkpoint {tuple(value.shape)}, model {tuple(own[key].shape)}"
-                )
+            problems.append(
+                f"{key}: checkpoint {tuple(value.shape)}, model {tuple(own[key].shape)}"
+            )
             continue
         own[key] = value
         loaded.append(key)
