@@ -477,6 +477,13 @@ class WholeClips(Dataset):
         return torch.from_numpy(frames), record.label_id, index
 
 
+def loader_generator() -> torch.Generator:
+    """A DataLoader's own generator: samples draw from ``(seed, epoch, index)`` only, and
+    without it every new loader iterator takes a number from the global torch RNG, which
+    dropout and the BERT masks use (a resumed run with persistent workers would drift)."""
+    return torch.Generator().manual_seed(0)
+
+
 def worker_init(_worker_id: int) -> None:
     """One thread per DataLoader worker: the workers share the cores with the training step."""
     torch.set_num_threads(1)

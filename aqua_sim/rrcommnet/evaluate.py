@@ -89,6 +89,7 @@ def evaluate_records(
         batch_size=None,
         num_workers=workers,
         worker_init_fn=rdata.worker_init,
+        generator=rdata.loader_generator(),
     )
     predictions = []
     for frames, label, index in tqdm(loader, desc="evaluate", unit="clip", disable=not progress):

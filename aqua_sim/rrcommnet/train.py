@@ -277,6 +277,7 @@ def validate(model, records, *, config: RRCommNetConfig, device, amp_dtype, work
         batch_size=None,
         num_workers=workers,
         worker_init_fn=rdata.worker_init,
+        generator=rdata.loader_generator(),
     )
     transform = rdata.CenterCropTransform(crop_px=config.crop_px)
     correct = 0
@@ -359,6 +360,7 @@ def train(options: TrainOptions) -> dict:
         sampler=sampler,
         num_workers=options.workers,
         worker_init_fn=rdata.worker_init,
+        generator=rdata.loader_generator(),
         persistent_workers=options.workers > 0,
         pin_memory=device.type == "cuda",
     )

@@ -1,0 +1,178 @@
+"""RRCommNet's training loop: it learns, it resumes exactly, and it never leaves a torn file."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+import torch
+from rrcommnet_fixtures import tiny_dataset
+
+from aqua_sim.rrcommnet import data as rdata
+from aqua_sim.rrcommnet import train as rtrain
+from aqua_sim.rrcommnet.model import build_rrcommnet, get_config
+from aqua_sim.rrcommnet.train import TrainOptions, load_checkpoint, model_from_checkpoint, train
+
+CPU = torch.device("cpu")
+
+
+@pytest.fixture(scope="module")
+def dataset_root(tmp_path_factory):
+    return tiny_dataset(tmp_path_factory)
+
+
+def _options(data, out, **overrides) -> TrainOptions:
+    values = dict(
+        data=str(data),
+        out=str(out),
+        model="rrcommnet-tiny",
+        epochs=4,
+        batch_size=3,
+        lr=3e-3,
+        val="none",
+        workers=0,
+        progress=False,
+    )
+    return TrainOptions(**{**values, **overrides})
+
+
+def _train_accuracy(model, dataset_root) -> float:
+    records = rdata.open_dataset(dataset_root).split("train")
+    return rtrain.validate(
+        model, records, config=model.config, device=CPU, amp_dtype=None, workers=0
+    )
+
+
+def test_tiny_variant_overfits_three_generated_messages(dataset_root, tmp_path):
+    classes = rdata.open_dataset(dataset_root).classes
+    torch.manual_seed(0)
+    untrained = build_rrcommnet(config=get_config("rrcommnet-tiny", num_classes=len(classes)))
+    assert _train_accuracy(untrained.eval(), dataset_root) < 1.0
+    # 90 epochs of 2 batches: 180 optimizer steps (bf16 autocast and channels-last, the CPU
+    # defaults), with the full augmentation (random windows, multi-scale crops, flips).
+    summary = train(_options(dataset_root, tmp_path / "run", epochs=90))
+    assert summary["epochs_done"] == 90
+    model, names = model_from_checkpoint(load_checkpoint(tmp_path / "run" / "last.pt"))
+    assert names == list(classes)
+    assert _train_accuracy(model, dataset_root) == 1.0
+    losses = [h["train_loss"] for h in summary["history"]]
+    assert sum(losses[-10:]) < 0.5 * sum(losses[:10])
+
+
+def _tensors_equal(a, b) -> bool:
+    if isinstance(a, torch.Tensor):
+        return isinstance(b, torch.Tensor) and torch.equal(a, b)
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_tensors_equal(a[k], b[k]) for k in a)
+    if isinstance(a, list | tuple):
+        return len(a) == len(b) and all(_tensors_equal(x, y) for x, y in zip(a, b, strict=True))
+    return a == b
+
+
+def test_stopped_and_resumed_run_equals_an_uninterrupted_one(dataset_root, tmp_path):
+    resumed, straight = tmp_path / "resumed", tmp_path / "straight"
+    train(_options(dataset_root, resumed, stop_after=2))  # as if killed after epoch 2
+    assert load_checkpoint(resumed / "last.pt")["epoch"] == 2
+    # Resume with another number of workers: the result must not depend on it.
+    train(_options(dataset_root, resumed, resume=True, workers=1))
+    train(_options(dataset_root, straight, workers=0))
+    a, b = load_checkpoint(resumed / "last.pt"), load_checkpoint(straight / "last.pt")
+    assert a["epoch"] == b["epoch"] == 4
+    assert _tensors_equal(a["model"], b["model"])
+    assert _tensors_equal(a["optimizer"], b["optimizer"])
+    assert a["scheduler"] == b["scheduler"]
+    drop = ("compute_time_s", "epoch_time_s", "clips_per_s")
+    strip = [{k: v for k, v in h.items() if k not in drop} for h in a["history"]]
+    assert strip == [{k: v for k, v in h.items() if k not in drop} for h in b["history"]]
+    lines = [json.loads(x) for x in (resumed / "metrics.jsonl").read_text().splitlines()]
+    assert [x["epoch"] for x in lines] == [1, 2, 3, 4]  # one line per epoch, none repeated
+
+
+def test_checkpoint_contents(dataset_root, tmp_path):
+    train(_options(dataset_root, tmp_path / "r", epochs=1, accum_steps=2))
+    ckpt = load_checkpoint(tmp_path / "r" / "last.pt")
+    for key in ("model", "optimizer", "scheduler", "epoch", "config", "class_names", "options"):
+        assert key in ckpt
+    assert ckpt["class_names"] == list(rdata.open_dataset(dataset_root).classes)
+    assert ckpt["history"][0]["optimizer_steps"] == 1  # 2 batches of 3, accumulated
+    assert ckpt["scheduler"]["last_epoch"] == 1
+    best = load_checkpoint(tmp_path / "r" / "best.pt")
+    assert "optimizer" not in best and _tensors_equal(best["model"], ckpt["model"])
+    assert not list((tmp_path / "r").glob(".*.tmp"))
+
+
+def test_float32_without_channels_last_trains_too(dataset_root, tmp_path):
+    summary = train(
+        _options(dataset_root, tmp_path / "fp32", epochs=1, bf16=False, channels_last=False)
+    )
+    assert summary["history"][0]["train_loss"] > 0
+
+
+def test_bad_runs_are_refused(dataset_root, tmp_path):
+    out = tmp_path / "r"
+    train(_options(dataset_root, out, epochs=1))
+    with pytest.raises(FileExistsError, match="pass --resume"):
+        train(_options(dataset_root, out, epochs=2))
+    with pytest.raises(ValueError, match="lr=0.1 differs"):
+        train(_options(dataset_root, out, epochs=2, lr=0.1, resume=True))
+    with pytest.raises(FileNotFoundError, match="no checkpoint"):
+        train(_options(dataset_root, tmp_path / "new", resume=True))
+    with pytest.raises(rdata.DatasetError, match="cannot hold out 2"):
+        train(_options(dataset_root, tmp_path / "v", val="heldout"))  # one training condition
+    with pytest.raises(ValueError, match="--batch"):
+        train(_options(dataset_root, tmp_path / "b", batch_size=0))
+
+
+def test_cli_train_names_a_missing_dataset(tmp_path, capsys):
+    from aqua_sim.cli import main
+
+    code = main(["train", "--data", str(tmp_path / "nothing"), "--out", str(tmp_path / "r")])
+    assert code == 2
+    assert f"dataset folder not found: {tmp_path / 'nothing'}" in capsys.readouterr().err
+
+
+def test_interrupted_checkpoint_write_keeps_the_old_file(tmp_path, monkeypatch):
+    path = tmp_path / "last.pt"
+    rtrain.atomic_torch_save({"epoch": 1}, path)
+    before = path.read_bytes()
+
+    def torn_save(obj, f):
+        f.write(b"half a checkpoint")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rtrain.torch, "save", torn_save)
+    with pytest.raises(KeyboardInterrupt):
+        rtrain.atomic_torch_save({"epoch": 2}, path)
+    assert path.read_bytes() == before
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_heldout_validation_takes_whole_conditions():
+    records = [
+        rdata.ClipRecord(Path(f"/x/{c}_{i}.mp4"), f"train/{c}_{i}.mp4", i % 3, "A", c, 30)
+        for c in ("pool", "lake", "ocean", "reef")
+        for i in range(3)
+    ]
+
+    class FakeDataset:
+        root = Path("/x")
+
+        def split(self, name):
+            return records
+
+    options = TrainOptions(data="/x", out="/y", val="heldout", val_conditions=2, seed=5)
+    train_part, val_part = rtrain.split_train_val(FakeDataset(), options)
+    held = {r.condition for r in val_part}
+    assert len(held) == 2 and not held & {r.condition for r in train_part}
+    assert len(train_part) + len(val_part) == len(records)
+    again = rtrain.split_train_val(FakeDataset(), options)[1]
+    assert [r.rel_path for r in again] == [r.rel_path for r in val_part]  # seeded
+
+
+def test_warmup_then_cosine_schedule():
+    factor = rtrain.warmup_cosine(100, 0.05)
+    assert factor(0) == pytest.approx(0.2) and factor(4) == pytest.approx(1.0)
+    values = [factor(s) for s in range(5, 100)]
+    assert all(a >= b for a, b in zip(values, values[1:], strict=False))
+    assert values[-1] < 0.01
