@@ -13,10 +13,24 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import pytest
+
 TINY_GESTURES = ("ascend", "descend", "battery_low")
 TINY_LABELS = ("ASCEND", "DESCEND", "BATTERY_LOW")
 TINY_CONDITIONS = ("pool_training_tank",)
 _CACHE_NAME = "rrcommnet_tiny_dataset"
+
+
+@pytest.fixture(autouse=True)
+def one_torch_thread():
+    """Tests run torch on one thread: on a 2-core machine shared with other work, two threads
+    make the small networks of these tests up to 70x slower (see BENCHMARKS.md)."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
 
 
 def tiny_dataset(tmp_path_factory) -> Path:
@@ -26,9 +40,16 @@ def tiny_dataset(tmp_path_factory) -> Path:
     root = tmp_path_factory.getbasetemp() / _CACHE_NAME
     if (root / "annotations" / "train.txt").is_file():
         return root
-    report = generate_dataset(root, gestures=list(TINY_GESTURES), conditions=list(TINY_CONDITIONS),
-                              instances=2, size=(64, 64), workers=2, max_duration_s=1.0,
-                              progress=False)
+    report = generate_dataset(
+        root,
+        gestures=list(TINY_GESTURES),
+        conditions=list(TINY_CONDITIONS),
+        instances=2,
+        size=(64, 64),
+        workers=2,
+        max_duration_s=1.0,
+        progress=False,
+    )
     assert report.ok, report.summary()
     return root
 

@@ -7,7 +7,12 @@ import json
 import numpy as np
 import pytest
 import torch
-from rrcommnet_fixtures import TINY_LABELS, copy_dataset, tiny_dataset
+from rrcommnet_fixtures import (
+    TINY_LABELS,
+    copy_dataset,
+    one_torch_thread,  # noqa: F401 - autouse fixture
+    tiny_dataset,
+)
 from torch.utils.data import DataLoader
 
 from aqua_sim.rrcommnet import data as rdata

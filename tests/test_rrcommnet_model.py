@@ -6,6 +6,7 @@ import dataclasses
 
 import pytest
 import torch
+from rrcommnet_fixtures import one_torch_thread  # noqa: F401 - autouse fixture
 
 from aqua_sim.rrcommnet import cli as rcli
 from aqua_sim.rrcommnet.model import (

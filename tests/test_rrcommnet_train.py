@@ -7,7 +7,10 @@ from pathlib import Path
 
 import pytest
 import torch
-from rrcommnet_fixtures import tiny_dataset
+from rrcommnet_fixtures import (
+    one_torch_thread,  # noqa: F401 - autouse fixture
+    tiny_dataset,
+)
 
 from aqua_sim.rrcommnet import data as rdata
 from aqua_sim.rrcommnet import train as rtrain

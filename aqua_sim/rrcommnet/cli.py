@@ -66,6 +66,12 @@ def register(subparsers) -> None:
     p.add_argument(
         "--workers", type=int, default=1, help="DataLoader decoding processes (default 1)"
     )
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=0,
+        help="torch CPU threads (default 0: one per core; 1 is faster on a busy machine)",
+    )
     p.add_argument("--pretrained", help="Kinetics 3D ResNeXt-101 weights (3D-ResNets-PyTorch .pth)")
     p.add_argument("--resume", action="store_true", help="continue the run in --out from last.pt")
     p.add_argument(
@@ -101,6 +107,12 @@ def register(subparsers) -> None:
         default=0,
         help="decoding processes (default 0: decoding does not disturb the timings)",
     )
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=0,
+        help="torch CPU threads (default 0: one per core; 1 is faster on a busy machine)",
+    )
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(handler=_evaluate)
 
@@ -112,6 +124,12 @@ def register(subparsers) -> None:
     p.add_argument("clip", help="an MP4 clip")
     p.add_argument("--checkpoint", required=True)
     p.add_argument("--top", type=int, default=3, help="also list the top N messages (default 3)")
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=0,
+        help="torch CPU threads (default 0: one per core; 1 is faster on a busy machine)",
+    )
     p.add_argument("--fp32", action="store_true")
     p.add_argument("--device", default="auto")
     p.set_defaults(handler=_predict)
@@ -142,6 +160,7 @@ def _train(args: argparse.Namespace) -> int:
         channels_last=not args.no_channels_last,
         device=args.device,
         workers=args.workers,
+        threads=args.threads,
         pretrained=args.pretrained,
         resume=args.resume,
         stop_after=args.stop_after,
@@ -168,6 +187,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     try:
         runtime.tune_glibc_malloc()
+        runtime.set_threads(args.threads)
         dataset = rdata.open_dataset(args.data)
         records = dataset.split(args.split)
         device = runtime.pick_device(args.device)
@@ -231,6 +251,7 @@ def _predict(args: argparse.Namespace) -> int:
     from aqua_sim.rrcommnet.train import load_checkpoint, model_from_checkpoint
 
     try:
+        runtime.set_threads(args.threads)
         clip = Path(args.clip)
         if not clip.is_file():
             raise FileNotFoundError(f"clip not found: {clip}")

@@ -48,6 +48,19 @@ def tune_glibc_malloc() -> bool:
     return _malloc_tuned
 
 
+def set_threads(threads: int) -> None:
+    """Torch's CPU threads; 0 keeps torch's default (one per core).
+
+    On a shared machine fewer threads can be much faster: with other processes busy, a
+    2-thread step of a small model waits on a descheduled thread at every parallel region
+    (measured up to 70x slower than 1 thread on a loaded 2-core machine, BENCHMARKS.md).
+    """
+    if threads < 0:
+        raise ValueError(f"--threads must be non-negative, got {threads}")
+    if threads:
+        torch.set_num_threads(threads)
+
+
 def pick_device(requested: str = "auto") -> torch.device:
     """``auto`` is CUDA when present, else the CPU; ``cpu`` / ``cuda`` / ``cuda:N`` as given."""
     if requested == "auto":

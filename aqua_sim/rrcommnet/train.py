@@ -82,6 +82,7 @@ class TrainOptions:
     channels_last: bool = True
     device: str = "auto"
     workers: int = 1
+    threads: int = 0  # torch CPU threads; 0: torch's default (one per core)
     pretrained: str | None = None
     resume: bool = False
     stop_after: int | None = None  # end this invocation after that epoch (resume later)
@@ -324,6 +325,7 @@ def train(options: TrainOptions) -> dict:
         raise FileNotFoundError(f"--resume: no checkpoint {last_path} to resume from")
 
     runtime.tune_glibc_malloc()
+    runtime.set_threads(options.threads)
     torch.manual_seed(options.seed)
     dataset = rdata.open_dataset(options.data)
     train_records, val_records = split_train_val(dataset, options)

@@ -1,0 +1,200 @@
+"""The paper's test protocol, its metrics and report files, and ``aqua-sim evaluate | predict``."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import matplotlib.image
+import numpy as np
+import pytest
+import torch
+from rrcommnet_fixtures import (
+    TINY_LABELS,
+    copy_dataset,
+    one_torch_thread,  # noqa: F401 - autouse fixture
+    tiny_dataset,
+)
+
+from aqua_sim.cli import main
+from aqua_sim.rrcommnet import data as rdata
+from aqua_sim.rrcommnet import evaluate as reval
+from aqua_sim.rrcommnet.model import get_config
+from aqua_sim.rrcommnet.train import TrainOptions, train
+
+
+@pytest.fixture(scope="module")
+def dataset_root(tmp_path_factory):
+    return tiny_dataset(tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def checkpoint(dataset_root, tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    train(
+        TrainOptions(
+            data=str(dataset_root),
+            out=str(out),
+            model="rrcommnet-tiny",
+            epochs=2,
+            batch_size=3,
+            val="none",
+            workers=0,
+            progress=False,
+        )
+    )
+    return out / "best.pt"
+
+
+class LeftBrighter(torch.nn.Module):
+    """A stand-in network: scores class 0 when the left half of a clip is brighter."""
+
+    def __init__(self, num_classes: int):
+        super().__init__()
+        self.config = get_config("rrcommnet-tiny", num_classes=num_classes)
+
+    def forward(self, clips):
+        half = clips.shape[-1] // 2
+        left = clips[..., :half].mean(dim=(1, 2, 3, 4))
+        right = clips[..., half:].mean(dim=(1, 2, 3, 4))
+        scores = torch.zeros(len(clips), self.config.num_classes)
+        scores[:, 0] = 10.0 * (left > right).float()
+        scores[:, 2] = 10.0 * (left <= right).float()
+        return scores
+
+
+def _left_bright_frames(n: int = 16) -> torch.Tensor:
+    frames = np.zeros((n, 55, 55, 3), dtype=np.uint8)
+    frames[:, :, :20] = 200
+    return torch.from_numpy(frames)
+
+
+def test_flipped_crops_credit_the_mirror_partner():
+    model = LeftBrighter(3)
+    # A left/right pair: the mirrored crops show a right-bright clip, which the partner map
+    # turns back into evidence for class 0.
+    probs, _, windows = reval.predict_frames(
+        model, _left_bright_frames(), classes=["GO_LEFT", "YES", "GO_RIGHT"]
+    )
+    assert windows == 1 and probs.argmax() == 0 and probs[0] > 0.99
+    # Without a pair (the paper's plain average), the 5 + 5 crops cancel out.
+    probs, _, _ = reval.predict_frames(
+        model, _left_bright_frames(), classes=["DANGER", "YES", "COLLECT_DATA"]
+    )
+    torch.testing.assert_close(probs[0], probs[2])
+
+
+def test_summary_metrics_by_hand():
+    classes = ["A", "B", "C", "D"]
+    p = [
+        reval.ClipPrediction("a1", 0, (0.7, 0.2, 0.1, 0.0), 1.0, 2),  # right
+        reval.ClipPrediction("a2", 0, (0.2, 0.5, 0.3, 0.0), 3.0, 2),  # wrong, 0 in top 3
+        reval.ClipPrediction("b1", 1, (0.2, 0.05, 0.15, 0.6), 2.0, 1),  # wrong, 1 not in top 3
+    ]
+    s = reval.summarize(p, classes)
+    assert s["overall"]["accuracy"] == pytest.approx(1 / 3)
+    assert s["overall"]["top3_accuracy"] == pytest.approx(2 / 3)
+    assert s["overall"]["recognition_probability"] == pytest.approx((0.7 + 0.2 + 0.05) / 3)
+    assert s["overall"]["inference_time_s"] == pytest.approx(2.0)
+    assert s["per_message"]["A"]["accuracy"] == pytest.approx(0.5)
+    assert s["per_message"]["A"]["recognition_probability"] == pytest.approx(0.45)
+    assert s["per_message"]["C"]["clips"] == 0 and s["per_message"]["C"]["accuracy"] is None
+    assert s["confusion_matrix"] == [[1, 1, 0, 0], [0, 0, 0, 1], [0, 0, 0, 0], [0, 0, 0, 0]]
+    table = reval.table_iii({"RRCommNet": s}).splitlines()
+    assert table[0].startswith("| Message | RRCommNet accuracy (%) | RRCommNet probability")
+    assert table[2] == "| A | 50.00 | 0.450 | 2.000 |"
+    assert table[4] == "| C | - | - | - |"
+    assert table[-1] == "| **Overall** | 33.33 | 0.317 | 2.000 |"
+
+
+def test_cli_evaluate_writes_the_report(checkpoint, dataset_root, tmp_path, capsys):
+    out = tmp_path / "report"
+    code = main(
+        [
+            "evaluate",
+            "--checkpoint",
+            str(checkpoint),
+            "--data",
+            str(dataset_root),
+            "--split",
+            "train",
+            "--out",
+            str(out),
+            "--no-progress",
+        ]
+    )
+    assert code == 0, capsys.readouterr().err
+    name = checkpoint.parent.name
+    metrics = json.loads((out / name / "metrics.json").read_text())
+    clips = metrics["clips"]
+    assert len(clips) == 6
+    # The overall figures are those of the per-clip predictions.
+    correct = [c["predicted"] == c["label_id"] for c in clips]
+    assert metrics["overall"]["accuracy"] == pytest.approx(np.mean(correct))
+    true_probs = [c["probabilities"][c["label_id"]] for c in clips]
+    assert metrics["overall"]["recognition_probability"] == pytest.approx(np.mean(true_probs))
+    for c in clips:
+        assert sum(c["probabilities"]) == pytest.approx(1.0, abs=1e-4)
+        assert c["windows"] == 2 and c["inference_time_s"] > 0  # 30 frames, 16-frame windows
+    confusion = json.loads((out / name / "confusion.json").read_text())
+    matrix = np.array(confusion["matrix"])
+    assert matrix.shape == (15, 15) and matrix.sum() == 6
+    assert all(
+        matrix[rdata.open_dataset(dataset_root).classes.index(lb)].sum() == 2 for lb in TINY_LABELS
+    )
+    image = matplotlib.image.imread(out / name / "confusion.png")
+    assert image.ndim == 3 and image.shape[0] > 300
+    table = (out / "table.md").read_text().splitlines()
+    assert len(table) == 2 + 15 + 1  # header, rule, 15 messages, overall
+    assert table[-1].startswith("| **Overall** |")
+
+
+def test_cli_evaluate_refuses_other_classes(checkpoint, dataset_root, tmp_path, capsys):
+    ckpt = torch.load(checkpoint, weights_only=True)
+    ckpt["class_names"] = list(reversed(ckpt["class_names"]))
+    other = tmp_path / "other.pt"
+    torch.save(ckpt, other)
+    code = main(
+        [
+            "evaluate",
+            "--checkpoint",
+            str(other),
+            "--data",
+            str(dataset_root),
+            "--split",
+            "train",
+            "--out",
+            str(tmp_path / "r"),
+            "--no-progress",
+        ]
+    )
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "classInd.txt" in err and "other.pt" in err and "differ" in err
+
+
+def test_cli_predict_and_its_errors(checkpoint, dataset_root, tmp_path, capsys):
+    clip = next((dataset_root / "train").glob("*_ASCEND/*.mp4"))
+    assert main(["predict", str(clip), "--checkpoint", str(checkpoint)]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    label, probability = first.split()
+    assert label in rdata.open_dataset(dataset_root).classes and 0.0 < float(probability) <= 1.0
+
+    broken = copy_dataset(dataset_root, tmp_path / "d")
+    bad = next((broken / "train").glob("*_ASCEND/*.mp4"))
+    bad.write_bytes(bad.read_bytes()[:300])
+    assert main(["predict", str(bad), "--checkpoint", str(checkpoint)]) == 2
+    assert bad.name in capsys.readouterr().err
+    assert main(["predict", str(tmp_path / "none.mp4"), "--checkpoint", str(checkpoint)]) == 2
+    assert "clip not found" in capsys.readouterr().err
+    assert main(["predict", str(clip), "--checkpoint", str(tmp_path / "no.pt")]) == 2
+    assert "checkpoint not found" in capsys.readouterr().err
+
+
+def test_help_does_not_import_torch():
+    code = "import sys, aqua_sim.cli as c; c.build_parser(); print('torch' in sys.modules)"
+    result = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True
+    )
+    assert result.stdout.strip() == "False"
