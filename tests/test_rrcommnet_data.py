@@ -60,6 +60,24 @@ def test_loader_workers_yield_the_right_labels(dataset_root):
     assert not torch.equal(x0, x1)  # another epoch draws another window and crop
 
 
+def test_frame_cache_gives_the_same_samples(dataset_root):
+    dataset = rdata.open_dataset(dataset_root)
+    records = dataset.split("train")
+    kwargs = dict(num_frames=8, frame_step=2, crop_px=48, seed=1)
+    cache = rdata.FrameCache(crop_px=48)
+    cached = rdata.TrainClips(records, dataset.classes, cache=cache, **kwargs)
+    plain = rdata.TrainClips(records, dataset.classes, **kwargs)
+    for epoch in range(2):
+        for index in range(len(records)):
+            x, y = cached[(epoch, index)]
+            x0, y0 = plain[(epoch, index)]
+            assert y == y0
+            torch.testing.assert_close(x, x0, rtol=0, atol=0)
+    assert cache.nbytes == sum(r.frames for r in records) * 55 * 55 * 3
+    whole = rdata.WholeClips(records, crop_px=48, cache=cache)[0][0]
+    assert whole.shape == (records[0].frames, 55, 55, 3)
+
+
 def test_flips_only_where_the_mirror_image_is_a_known_message(dataset_root):
     records = rdata.open_dataset(dataset_root).split("train")
     # Relabel real clips as a left/right pair plus a direction-sensitive message.

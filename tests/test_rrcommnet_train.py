@@ -77,9 +77,10 @@ def test_stopped_and_resumed_run_equals_an_uninterrupted_one(dataset_root, tmp_p
     resumed, straight = tmp_path / "resumed", tmp_path / "straight"
     train(_options(dataset_root, resumed, stop_after=2))  # as if killed after epoch 2
     assert load_checkpoint(resumed / "last.pt")["epoch"] == 2
-    # Resume with another number of workers: the result must not depend on it.
+    # Resume with another number of workers, and decoded frames cached: the result must not
+    # depend on either.
     train(_options(dataset_root, resumed, resume=True, workers=1))
-    train(_options(dataset_root, straight, workers=0))
+    train(_options(dataset_root, straight, workers=0, cache_frames=True))
     a, b = load_checkpoint(resumed / "last.pt"), load_checkpoint(straight / "last.pt")
     assert a["epoch"] == b["epoch"] == 4
     assert _tensors_equal(a["model"], b["model"])
@@ -123,6 +124,8 @@ def test_bad_runs_are_refused(dataset_root, tmp_path):
         train(_options(dataset_root, tmp_path / "new", resume=True))
     with pytest.raises(rdata.DatasetError, match="cannot hold out 2"):
         train(_options(dataset_root, tmp_path / "v", val="heldout"))  # one training condition
+    with pytest.raises(ValueError, match="--cache-frames needs --workers 0"):
+        train(_options(dataset_root, tmp_path / "c", cache_frames=True, workers=1))
     with pytest.raises(ValueError, match="--batch"):
         train(_options(dataset_root, tmp_path / "b", batch_size=0))
 

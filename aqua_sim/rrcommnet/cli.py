@@ -67,6 +67,12 @@ def register(subparsers) -> None:
         "--workers", type=int, default=1, help="DataLoader decoding processes (default 1)"
     )
     p.add_argument(
+        "--cache-frames",
+        action="store_true",
+        help="keep decoded clips in memory after the first epoch (with --workers 0; about "
+        "1.3 GB for 300 clips at the CPU variant's size)",
+    )
+    p.add_argument(
         "--threads",
         type=int,
         default=0,
@@ -161,6 +167,7 @@ def _train(args: argparse.Namespace) -> int:
         device=args.device,
         workers=args.workers,
         threads=args.threads,
+        cache_frames=args.cache_frames,
         pretrained=args.pretrained,
         resume=args.resume,
         stop_after=args.stop_after,

@@ -420,6 +420,31 @@ class EpochSampler(Sampler):
         return iter([(self.epoch, int(i)) for i in order])
 
 
+class FrameCache:
+    """Decoded clips at working size kept in memory, so later epochs skip decoding.
+
+    Each process holds its own (with DataLoader workers, every worker fills one), so it is
+    meant for ``workers=0``: on a 2-core machine decoding once and training in the main process
+    beats a decoding worker that competes with the training step for the cores. About
+    ``frames x w x h x 3`` bytes per clip, e.g. 1.3 GB for 300 clips of 210 frames at 91 x 73.
+    """
+
+    def __init__(self, *, crop_px: int):
+        self.crop_px = crop_px
+        self._clips: dict[Path, np.ndarray] = {}
+
+    def frames(self, record: ClipRecord) -> np.ndarray:
+        clip = self._clips.get(record.path)
+        if clip is None:
+            clip = decode_frames(record.path, np.arange(record.frames), crop_px=self.crop_px)
+            self._clips[record.path] = clip
+        return clip
+
+    @property
+    def nbytes(self) -> int:
+        return sum(c.nbytes for c in self._clips.values())
+
+
 class TrainClips(Dataset):
     """Training samples: a random window, multi-scale crop and mirror-aware flip per clip."""
 
@@ -433,14 +458,11 @@ class TrainClips(Dataset):
         crop_px: int,
         seed: int,
         flip: bool = True,
+        cache: FrameCache | None = None,
     ):
         self.records = list(records)
-        self.num_frames, self.frame_step, self.crop_px, self.seed = (
-            num_frames,
-            frame_step,
-            crop_px,
-            seed,
-        )
+        self.num_frames, self.frame_step = num_frames, frame_step
+        self.crop_px, self.seed, self.cache = crop_px, seed, cache
         self.partners = mirror_partners(classes) if flip else [None] * len(classes)
         self.transform = TrainTransform(crop_px=crop_px)
 
@@ -454,7 +476,10 @@ class TrainClips(Dataset):
         indices = training_window(
             record.frames, num_frames=self.num_frames, frame_step=self.frame_step, rng=rng
         )
-        frames = decode_frames(record.path, indices, crop_px=self.crop_px)
+        if self.cache is None:
+            frames = decode_frames(record.path, indices, crop_px=self.crop_px)
+        else:
+            frames = self.cache.frames(record)[indices]
         partner = self.partners[record.label_id]
         # Drawn for every clip, so the crop that follows is the same with flipping on or off.
         flip = bool(rng.random() < 0.5) and partner is not None
@@ -465,15 +490,20 @@ class TrainClips(Dataset):
 class WholeClips(Dataset):
     """Evaluation samples: every frame of a clip at working size, uint8 ``[n, h, w, 3]``."""
 
-    def __init__(self, records: Sequence[ClipRecord], *, crop_px: int):
-        self.records, self.crop_px = list(records), crop_px
+    def __init__(
+        self, records: Sequence[ClipRecord], *, crop_px: int, cache: FrameCache | None = None
+    ):
+        self.records, self.crop_px, self.cache = list(records), crop_px, cache
 
     def __len__(self) -> int:
         return len(self.records)
 
     def __getitem__(self, index: int) -> tuple[torch.Tensor, int, int]:
         record = self.records[index]
-        frames = decode_frames(record.path, np.arange(record.frames), crop_px=self.crop_px)
+        if self.cache is None:
+            frames = decode_frames(record.path, np.arange(record.frames), crop_px=self.crop_px)
+        else:
+            frames = self.cache.frames(record)
         return torch.from_numpy(frames), record.label_id, index
 
 

@@ -82,6 +82,7 @@ class TrainOptions:
     channels_last: bool = True
     device: str = "auto"
     workers: int = 1
+    cache_frames: bool = False  # keep decoded clips in memory (needs workers=0)
     threads: int = 0  # torch CPU threads; 0: torch's default (one per core)
     pretrained: str | None = None
     resume: bool = False
@@ -96,6 +97,7 @@ class TrainOptions:
             (self.accum_steps >= 1, f"--accum must be at least 1, got {self.accum_steps}"),
             (self.lr > 0, f"--lr must be positive, got {self.lr}"),
             (self.workers >= 0, f"--workers must be non-negative, got {self.workers}"),
+            (not (self.cache_frames and self.workers), "--cache-frames needs --workers 0"),
             (
                 self.val in ("heldout", "test", "none"),
                 f"--val must be heldout, test or none, got {self.val!r}",
@@ -268,15 +270,17 @@ def train_one_epoch(
 
 
 @torch.no_grad()
-def validate(model, records, *, config: RRCommNetConfig, device, amp_dtype, workers: int) -> float:
+def validate(
+    model, records, *, config: RRCommNetConfig, device, amp_dtype, workers: int, cache=None
+) -> float:
     """Accuracy over ``records``: centre crop of every consecutive window, scores averaged."""
     if not records:
         return float("nan")
     model.eval()
     loader = DataLoader(
-        rdata.WholeClips(records, crop_px=config.crop_px),
+        rdata.WholeClips(records, crop_px=config.crop_px, cache=cache),
         batch_size=None,
-        num_workers=workers,
+        num_workers=0 if cache is not None else workers,
         worker_init_fn=rdata.worker_init,
         generator=rdata.loader_generator(),
     )
@@ -347,6 +351,7 @@ def train(options: TrainOptions) -> dict:
     )
 
     sampler = rdata.EpochSampler(len(train_records), seed=options.seed)
+    cache = rdata.FrameCache(crop_px=config.crop_px) if options.cache_frames else None
     train_set = rdata.TrainClips(
         train_records,
         dataset.classes,
@@ -355,6 +360,7 @@ def train(options: TrainOptions) -> dict:
         crop_px=config.crop_px,
         seed=options.seed,
         flip=options.flip,
+        cache=cache,
     )
     loader = DataLoader(
         train_set,
@@ -428,6 +434,7 @@ def train(options: TrainOptions) -> dict:
             device=device,
             amp_dtype=amp_dtype,
             workers=options.workers,
+            cache=cache,
         )
         improved = bool(val_records) and val_acc > best_val
         if not val_records:  # nothing to select on: the latest epoch is the best
