@@ -98,7 +98,8 @@ def _child_data(args) -> dict:
     from aqua_sim.rrcommnet.model import get_config
 
     dataset = rdata.open_dataset(args.data)
-    records = dataset.split("train")[: args.clips]
+    records = dataset.split("train")
+    records = records[:: max(1, len(records) // args.clips)][: args.clips]  # spread over messages
     config = get_config(args.model, num_classes=len(dataset.classes))
     clips = rdata.TrainClips(
         records,

@@ -182,3 +182,27 @@ def test_warmup_then_cosine_schedule():
     values = [factor(s) for s in range(5, 100)]
     assert all(a >= b for a, b in zip(values, values[1:], strict=False))
     assert values[-1] < 0.01
+
+
+def test_cli_defaults_are_the_trainers():
+    from aqua_sim.cli import build_parser
+
+    args = build_parser().parse_args(["train", "--data", "d", "--out", "o"])
+    defaults = TrainOptions(data="d", out="o")
+    assert (args.model, args.epochs, args.batch, args.lr, args.accum) == (
+        defaults.model,
+        defaults.epochs,
+        defaults.batch_size,
+        defaults.lr,
+        defaults.accum_steps,
+    )
+    assert args.crop_scales == defaults.crop_scales == rdata.CROP_SCALES
+    assert (args.val, args.val_conditions, args.workers) == (
+        defaults.val,
+        defaults.val_conditions,
+        defaults.workers,
+    )
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["train", "--data", "d", "--out", "o", "--crop-scales", "a,b"])
+    with pytest.raises(ValueError, match="--crop-scales"):
+        TrainOptions(data="d", out="o", crop_scales=(1.0, 0.1)).validate()

@@ -16,6 +16,15 @@ MODEL_NAMES = ("rrcommnet", "rrcommnet-skip", "rrcommnet-cpu", "rrcommnet-tiny")
 _DEFAULT_MODEL = "rrcommnet-cpu"
 
 
+def _scales(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: expected numbers like 1,0.875,0.75,0.66"
+        ) from None
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "train",
@@ -54,6 +63,12 @@ def register(subparsers) -> None:
         type=int,
         default=2,
         help="training conditions held out for --val heldout (default 2)",
+    )
+    p.add_argument(
+        "--crop-scales",
+        type=_scales,
+        default=(1.0, 0.875, 0.75, 0.66),
+        help="multi-scale crop sides as fractions of the short side (default 1,0.875,0.75,0.66)",
     )
     p.add_argument("--no-flip", action="store_true", help="no horizontal flips in training")
     p.add_argument(
@@ -162,6 +177,7 @@ def _train(args: argparse.Namespace) -> int:
         val=args.val,
         val_conditions=args.val_conditions,
         flip=not args.no_flip,
+        crop_scales=args.crop_scales,
         bf16=not args.fp32,
         channels_last=not args.no_channels_last,
         device=args.device,

@@ -459,12 +459,13 @@ class TrainClips(Dataset):
         seed: int,
         flip: bool = True,
         cache: FrameCache | None = None,
+        crop_scales: Sequence[float] = CROP_SCALES,
     ):
         self.records = list(records)
         self.num_frames, self.frame_step = num_frames, frame_step
         self.crop_px, self.seed, self.cache = crop_px, seed, cache
         self.partners = mirror_partners(classes) if flip else [None] * len(classes)
-        self.transform = TrainTransform(crop_px=crop_px)
+        self.transform = TrainTransform(crop_px=crop_px, scales=crop_scales)
 
     def __len__(self) -> int:
         return len(self.records)

@@ -88,6 +88,8 @@ def prepare_model(
     model: torch.nn.Module, device: torch.device, *, channels_last: bool
 ) -> torch.nn.Module:
     model = model.to(device)
+    if device.type == "cuda":
+        torch.backends.cudnn.benchmark = True  # fixed input sizes: let cuDNN pick its kernels
     if channels_last:
         model = model.to(memory_format=torch.channels_last_3d)
     return model

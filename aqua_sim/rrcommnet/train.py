@@ -56,6 +56,7 @@ _RUN_DEFINING = (
     "val",
     "val_conditions",
     "flip",
+    "crop_scales",
     "bf16",
     "model_overrides",
 )
@@ -78,6 +79,7 @@ class TrainOptions:
     val: str = "heldout"  # "heldout" (val_conditions training conditions), "test" or "none"
     val_conditions: int = 2
     flip: bool = True
+    crop_scales: tuple[float, ...] = rdata.CROP_SCALES  # of the short side, drawn per clip
     bf16: bool = True  # CPU only: bfloat16 autocast (CUDA always uses mixed precision)
     channels_last: bool = True
     device: str = "auto"
@@ -101,6 +103,10 @@ class TrainOptions:
             (
                 self.val in ("heldout", "test", "none"),
                 f"--val must be heldout, test or none, got {self.val!r}",
+            ),
+            (
+                len(self.crop_scales) > 0 and all(0.3 <= c <= 1.0 for c in self.crop_scales),
+                f"--crop-scales must lie in [0.3, 1], got {self.crop_scales}",
             ),
             (
                 0.0 <= self.warmup_frac < 1.0,
@@ -361,6 +367,7 @@ def train(options: TrainOptions) -> dict:
         seed=options.seed,
         flip=options.flip,
         cache=cache,
+        crop_scales=options.crop_scales,
     )
     loader = DataLoader(
         train_set,
