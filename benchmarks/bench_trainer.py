@@ -18,7 +18,7 @@ default, renders a small one (3 messages x 2 conditions at 320 x 256, full-lengt
 the real generator into a temporary folder.
 
 Run: ``.venv/bin/python benchmarks/bench_trainer.py`` (about 15 minutes on 2 cores), or
-``--quick`` (about 2 minutes: the CPU variant only, 2 repeats, data loading on 3 clips).
+``--quick`` (about 2 minutes: the CPU variant only, 2 repeats, data loading on 6 clips).
 Figures go to BENCHMARKS.md ("RRCommNet trainer"), with the load average.
 """
 
@@ -273,7 +273,7 @@ def main() -> int:
     print(f"(load average now {load_average()})")
 
     data = args.data or make_dataset(args.quick)
-    clips = 3 if args.quick else 6
+    clips = 6 if args.quick else 30  # fewer, and the worker start-up dominates
     print(f"\n## Data loading, decoded + augmented training clips/s (median of {repeats})")
     print("| input | in process | 1 worker | 2 workers | mean clip length |")
     print("|---|---:|---:|---:|---:|")
