@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -304,6 +305,8 @@ def main() -> int:
             f"{row[2]:.1f} | {frames:.0f} frames |",
             flush=True,
         )
+    if not args.data:  # the dataset this run rendered
+        shutil.rmtree(os.path.dirname(data), ignore_errors=True)
     print(f"\nload average at end: {load_average()}")
     return 0
 
