@@ -126,7 +126,7 @@ class LightSpec:
 class CameraSpec:
     distance_m: tuple[float, float]  # listener-speaker distance range
     viewpoints: tuple[str, ...]
-    fovy_deg: float
+    fovy_deg: float  # vertical field of view in water (flat port: narrower than in air)
     drift_m: float  # amplitude of the listener's slow hover drift
     bob_m: float  # amplitude of its vertical bob
     jitter_deg: float  # amplitude of its attitude wobble
@@ -363,7 +363,7 @@ def _camera(f: Fields) -> CameraSpec:
     return CameraSpec(
         distance_m=_interval(f, "distance_m", *CAMERA_DISTANCE_LIMITS_M, (2.0, 4.0)),
         viewpoints=tuple(views),
-        fovy_deg=f.number("fovy_deg", 60.0, minimum=30.0, maximum=100.0),
+        fovy_deg=f.number("fovy_deg", 44.0, minimum=20.0, maximum=100.0),
         drift_m=f.number("drift_m", 0.1, minimum=0.0, maximum=0.5),
         bob_m=f.number("bob_m", 0.05, minimum=0.0, maximum=0.3),
         jitter_deg=f.number("jitter_deg", 0.5, minimum=0.0, maximum=5.0),
@@ -589,7 +589,7 @@ _ROCK = _obj((3, 40), (0.2, 2.5), (0.25, 0.22, 0.18), (0.6, 0.55, 0.5))
 _CAMERA = {
     "distance_m": Interval(1.5, 5.0, 1.0),
     "viewpoints": Subset(VIEWPOINTS, 2),
-    "fovy_deg": Uniform(50.0, 75.0),
+    "fovy_deg": Uniform(38.0, 52.0),
     "drift_m": Uniform(0.02, 0.25),
     "bob_m": Uniform(0.0, 0.12),
     "jitter_deg": Uniform(0.0, 1.5),

@@ -36,4 +36,4 @@ light:
 camera:
   distance_m: [1.5, 4.0]
   viewpoints: [head_on, side, oblique, above]
-  fovy_deg: 62
+  fovy_deg: 46

@@ -34,4 +34,4 @@ light:
 camera:
   distance_m: [2.0, 5.0]
   viewpoints: [head_on, side, oblique, above]
-  fovy_deg: 60
+  fovy_deg: 44

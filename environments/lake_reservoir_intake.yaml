@@ -36,7 +36,7 @@ light:
 camera:
   distance_m: [1.5, 3.0]
   viewpoints: [head_on, side, behind, oblique]
-  fovy_deg: 60
+  fovy_deg: 44
 sensor:
   read_noise: 0.012
   shot_noise: 0.02

@@ -33,4 +33,4 @@ light:
 camera:
   distance_m: [1.5, 3.5]
   viewpoints: [head_on, side, oblique]
-  fovy_deg: 58
+  fovy_deg: 42

@@ -38,7 +38,7 @@ light:
 camera:
   distance_m: [1.5, 4.5]
   viewpoints: [head_on, side, oblique, behind]
-  fovy_deg: 62
+  fovy_deg: 46
   drift_m: 0.2
   bob_m: 0.08
   jitter_deg: 1.2

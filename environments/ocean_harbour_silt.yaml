@@ -35,7 +35,7 @@ light:
 camera:
   distance_m: [1.5, 3.5]
   viewpoints: [head_on, side, oblique]
-  fovy_deg: 60
+  fovy_deg: 44
 sensor:
   read_noise: 0.012
   shot_noise: 0.022

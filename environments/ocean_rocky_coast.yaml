@@ -37,4 +37,4 @@ light:
 camera:
   distance_m: [1.5, 4.0]
   viewpoints: [head_on, side, behind, above]
-  fovy_deg: 65
+  fovy_deg: 48

@@ -38,4 +38,4 @@ light:
 camera:
   distance_m: [2.0, 5.0]
   viewpoints: [head_on, side, oblique, behind, above]
-  fovy_deg: 60
+  fovy_deg: 44

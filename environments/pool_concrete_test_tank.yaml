@@ -37,7 +37,7 @@ light:
 camera:
   distance_m: [1.5, 4.0]
   viewpoints: [head_on, side, oblique]
-  fovy_deg: 55
+  fovy_deg: 40
   drift_m: 0.12
 sensor:
   read_noise: 0.012

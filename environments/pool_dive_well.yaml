@@ -35,7 +35,7 @@ light:
 camera:
   distance_m: [2.0, 4.5]
   viewpoints: [oblique, above, side]
-  fovy_deg: 60
+  fovy_deg: 44
 sensor:
   read_noise: 0.006
   shot_noise: 0.012

@@ -34,7 +34,7 @@ light:
 camera:
   distance_m: [1.5, 3.0]
   viewpoints: [head_on, side, oblique, behind]
-  fovy_deg: 60
+  fovy_deg: 44
 sensor:
   read_noise: 0.02
   shot_noise: 0.03

@@ -39,7 +39,7 @@ light:
 camera:
   distance_m: [1.5, 3.5]
   viewpoints: [head_on, side, behind]
-  fovy_deg: 65
+  fovy_deg: 48
   drift_m: 0.06
   bob_m: 0.03
 sensor:

@@ -38,7 +38,7 @@ light:
 camera:
   distance_m: [1.5, 4.0]
   viewpoints: [head_on, side, oblique, above]
-  fovy_deg: 60
+  fovy_deg: 44
 sensor:
   read_noise: 0.004
   shot_noise: 0.008

@@ -38,7 +38,7 @@ light:
 camera:
   distance_m: [1.5, 4.0]
   viewpoints: [head_on, side, oblique, above]
-  fovy_deg: 60
+  fovy_deg: 44
   drift_m: 0.08
   bob_m: 0.04
   jitter_deg: 0.5

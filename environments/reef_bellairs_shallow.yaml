@@ -39,6 +39,6 @@ light:
 camera:
   distance_m: [1.5, 4.0]
   viewpoints: [head_on, side, oblique, above]
-  fovy_deg: 60
+  fovy_deg: 44
   drift_m: 0.15
   bob_m: 0.06

@@ -38,4 +38,4 @@ light:
 camera:
   distance_m: [1.5, 4.0]
   viewpoints: [head_on, side, behind, above]
-  fovy_deg: 62
+  fovy_deg: 46
