@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from aqua_sim import ENVIRONMENTS_DIR, REPO_ROOT
-from aqua_sim.config import ConfigError, Fields, load_yaml
+from aqua_sim.config import ConfigError, Fields, load_yaml, select_by_id
 from aqua_sim.hydro import WaterParams
 
 FAMILIES = ("pool", "lake", "ocean", "reef")
@@ -465,14 +465,7 @@ def load_conditions(directory: Path | str = ENVIRONMENTS_DIR) -> dict[str, Condi
 
 def resolve_conditions(ids: list[str] | None, available: dict[str, Condition]) -> list[Condition]:
     """The conditions named by ``ids`` (all when None); unknown names list the valid ones."""
-    if ids is None:
-        return list(available.values())
-    unknown = [i for i in ids if i not in available]
-    if unknown:
-        raise ValueError(
-            f"unknown condition(s) {', '.join(unknown)}; valid: {', '.join(sorted(available))}"
-        )
-    return [available[i] for i in ids]
+    return select_by_id(ids, available, "condition")
 
 
 # ------------------------------------------------------------------ sampling

@@ -147,6 +147,19 @@ class Fields:
         return [Fields(item, self.path, f"{self.name(key)}[{i}]") for i, item in enumerate(value)]
 
 
+def select_by_id(ids: Iterable[str] | None, available: Mapping[str, Any], what: str) -> list:
+    """The entries of ``available`` named by ``ids``, in ``available``'s order (all when empty).
+
+    Command lines name messages and conditions by id; an unknown id is refused with the valid
+    ones listed (``what`` names the kind, e.g. "message").
+    """
+    ids = list(ids or ())
+    unknown = [i for i in ids if i not in available]
+    if unknown:
+        raise ValueError(f"unknown {what}(s) {', '.join(unknown)}; valid: {', '.join(available)}")
+    return [value for key, value in available.items() if not ids or key in ids]
+
+
 def dataclass_from_fields(cls, f: Fields, optional: Iterable[str] = ()):
     """Builds a flat dataclass of floats and float tuples; every other field must be given.
 

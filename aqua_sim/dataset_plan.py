@@ -151,21 +151,15 @@ def check_int(name: str, value, minimum: int, maximum: int) -> int:
 
 def resolve_inputs(gestures, conditions, random_conditions: int, seed: int):
     """All messages (class list), and the messages and conditions selected for this run."""
-    from aqua_sim.conditions import load_conditions, sample_conditions
-    from aqua_sim.gestures import load_gestures
+    from aqua_sim.conditions import load_conditions, resolve_conditions, sample_conditions
+    from aqua_sim.gestures import load_gestures, resolve_gestures
 
     all_gestures = load_gestures()
-    unknown = [g for g in gestures or () if g not in all_gestures]
-    if unknown:
-        raise DatasetError(f"unknown message(s) {', '.join(unknown)}; "
-                           f"valid: {', '.join(all_gestures)}")
-    selected = [all_gestures[g] for g in all_gestures if not gestures or g in gestures]
-    all_conditions = load_conditions()
-    unknown = [c for c in conditions or () if c not in all_conditions]
-    if unknown:
-        raise DatasetError(f"unknown condition(s) {', '.join(unknown)}; "
-                           f"valid: {', '.join(all_conditions)}")
-    chosen = [all_conditions[c] for c in all_conditions if not conditions or c in conditions]
+    try:
+        selected = resolve_gestures(gestures, all_gestures)
+        chosen = resolve_conditions(conditions, load_conditions())
+    except ValueError as exc:
+        raise DatasetError(str(exc)) from None
     if random_conditions:
         rng = np.random.default_rng(np.random.SeedSequence(derive_seed(seed, "random-conditions")))
         sampled = sample_conditions(random_conditions, rng)

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from aqua_sim import GESTURES_DIR, rotations
-from aqua_sim.config import ConfigError, Fields, load_yaml
+from aqua_sim.config import ConfigError, Fields, load_yaml, select_by_id
 
 MESSAGE_TYPES = ("D", "I/C", "CC")  # directive, information/command, communication control
 AXES = ("roll", "pitch", "yaw")
@@ -174,15 +174,8 @@ def load_gestures(directory: Path | str = GESTURES_DIR) -> dict[str, Gesture]:
 
 
 def resolve_gestures(ids: list[str] | None, available: dict[str, Gesture]) -> list[Gesture]:
-    """Looks up gesture ids given on a command line; unknown ids list the valid ones."""
-    if not ids:
-        return list(available.values())
-    unknown = [i for i in ids if i not in available]
-    if unknown:
-        raise KeyError(
-            f"unknown message(s) {', '.join(unknown)}; valid: {', '.join(available)}"
-        )
-    return [available[i] for i in ids]
+    """Gestures named on a command line, in class order; unknown ids list the valid ones."""
+    return select_by_id(ids, available, "message")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -71,8 +71,8 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         chosen = resolve_gestures(args.gestures, load_gestures())
-    except KeyError as exc:
-        print(f"aqua-sim simulate: {exc.args[0]}", file=sys.stderr)
+    except ValueError as exc:
+        print(f"aqua-sim simulate: {exc}", file=sys.stderr)
         return 2
     if args.save and len(chosen) != 1:
         print("aqua-sim simulate: --save needs exactly one gesture", file=sys.stderr)
