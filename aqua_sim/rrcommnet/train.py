@@ -20,9 +20,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -32,6 +30,7 @@ import torch.nn.functional as F
 from torch.utils.data import DataLoader
 from tqdm import tqdm
 
+from aqua_sim.dataset_files import atomic_open, write_text
 from aqua_sim.rrcommnet import data as rdata
 from aqua_sim.rrcommnet import runtime
 from aqua_sim.rrcommnet.model import (
@@ -123,32 +122,9 @@ class TrainOptions:
 
 
 def atomic_torch_save(obj, path: Path) -> None:
-    """``torch.save`` to a temporary file in the same folder, fsync, then ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(obj, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def atomic_write_text(text: str, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """``torch.save`` through the dataset writer's atomic open: a torn write keeps the old file."""
+    with atomic_open(path, "wb") as f:
+        torch.save(obj, f)
 
 
 def load_checkpoint(path: str | Path) -> dict:
@@ -405,9 +381,9 @@ def train(options: TrainOptions) -> dict:
             list(ckpt["history"]),
         )
     options_dict = dataclasses.asdict(options)
-    atomic_write_text(json.dumps(options_dict, indent=2) + "\n", out / "options.json")
+    write_text(out / "options.json", json.dumps(options_dict, indent=2) + "\n")
     # The metrics file is rewritten from the checkpoint's history: no duplicate or lost lines.
-    atomic_write_text("".join(json.dumps(h) + "\n" for h in history), metrics_path)
+    write_text(metrics_path, "".join(json.dumps(h) + "\n" for h in history))
 
     print(
         f"training {options.model} ({sum(p.numel() for p in model.parameters()):,} parameters) on "
