@@ -193,10 +193,13 @@ def _train(args: argparse.Namespace) -> int:
         summary = train(options)
     except (OSError, ValueError) as exc:
         return _user_error(exc)
-    print(
-        f"{summary['out']}: {summary['epochs_done']} epochs, best validation accuracy "
-        f"{summary['best_val_accuracy']:.3f}"
+    best = summary["best_val_accuracy"]
+    selected = (
+        f"best validation accuracy {best:.3f}"
+        if best >= 0
+        else "no validation set (best.pt is the last epoch)"
     )
+    print(f"{summary['out']}: {summary['epochs_done']} epochs, {selected}")
     return 0
 
 
