@@ -158,6 +158,31 @@ def test_multiscale_crops_use_the_four_scales():
     assert sizes == {128, 112, 96, 84}  # 1, 0.875, 0.75, 0.66 of the short side
 
 
+def test_color_jitter_tints_each_clip_alike_in_every_frame():
+    frame = np.random.default_rng(1).integers(40, 200, (1, 64, 80, 3), dtype=np.uint8)
+    frames = np.repeat(frame, 8, axis=0)
+    plain = rdata.TrainTransform(crop_px=48)
+    tinted = rdata.TrainTransform(crop_px=48, color_jitter=0.4)
+    base = plain(frames, rng=np.random.default_rng(5), flip=False)
+    a = tinted(frames, rng=np.random.default_rng(5), flip=False)
+    b = tinted(frames, rng=np.random.default_rng(6), flip=False)
+    torch.testing.assert_close(a, tinted(frames, rng=np.random.default_rng(5), flip=False))
+    torch.testing.assert_close(a, a[:1].expand_as(a))  # one tint for the whole clip
+    assert not torch.allclose(a, base, atol=1.0) and not torch.allclose(a, b, atol=1.0)
+    pixels = a + torch.tensor(rdata.PIXEL_MEAN).view(1, 3, 1, 1)
+    assert pixels.min() >= -1e-3 and pixels.max() <= 255 + 1e-3
+    # Off, the transform is the old one: same crop for the same generator state.
+    torch.testing.assert_close(
+        base,
+        rdata.TrainTransform(crop_px=48, color_jitter=0.0)(
+            frames, rng=np.random.default_rng(5), flip=False
+        ),
+    )
+    # The channel means move apart: a tint, not only a brightness change.
+    shift = (a - base).mean(dim=(0, 2, 3))
+    assert shift.max() - shift.min() > 2.0
+
+
 def test_ten_crop_test_batch():
     frames = np.random.default_rng(0).integers(0, 256, (64, 128, 160, 3), dtype=np.uint8)
     batch = rdata.TenCropTransform(crop_px=112)(frames)

@@ -197,6 +197,7 @@ def test_cli_defaults_are_the_trainers():
         defaults.accum_steps,
     )
     assert args.crop_scales == defaults.crop_scales == rdata.CROP_SCALES
+    assert args.color_jitter == defaults.color_jitter == 0.0
     assert (args.val, args.val_conditions, args.workers) == (
         defaults.val,
         defaults.val_conditions,
@@ -206,3 +207,5 @@ def test_cli_defaults_are_the_trainers():
         build_parser().parse_args(["train", "--data", "d", "--out", "o", "--crop-scales", "a,b"])
     with pytest.raises(ValueError, match="--crop-scales"):
         TrainOptions(data="d", out="o", crop_scales=(1.0, 0.1)).validate()
+    with pytest.raises(ValueError, match="--color-jitter"):
+        TrainOptions(data="d", out="o", color_jitter=1.5).validate()

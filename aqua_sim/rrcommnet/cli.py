@@ -70,6 +70,14 @@ def register(subparsers) -> None:
         default=(1.0, 0.875, 0.75, 0.66),
         help="multi-scale crop sides as fractions of the short side (default 1,0.875,0.75,0.66)",
     )
+    p.add_argument(
+        "--color-jitter",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="random per-clip tint (contrast, channel gains, brightness up to S, e.g. 0.4) "
+        "against keying on water colour; default 0 (off, the paper's recipe)",
+    )
     p.add_argument("--no-flip", action="store_true", help="no horizontal flips in training")
     p.add_argument(
         "--fp32",
@@ -178,6 +186,7 @@ def _train(args: argparse.Namespace) -> int:
         val_conditions=args.val_conditions,
         flip=not args.no_flip,
         crop_scales=args.crop_scales,
+        color_jitter=args.color_jitter,
         bf16=not args.fp32,
         channels_last=not args.no_channels_last,
         device=args.device,

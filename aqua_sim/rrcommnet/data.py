@@ -331,16 +331,32 @@ def ten_crop(clip: torch.Tensor, *, size: int) -> torch.Tensor:
     return torch.cat([stacked, hflip(stacked)])
 
 
-class TrainTransform:
-    """Multi-scale random crop, resize to ``crop_px``, optional flip, normalise."""
+def color_jitter(clip: torch.Tensor, *, strength: float, rng) -> torch.Tensor:
+    """One random water tint for the whole clip: contrast about its mean, per-channel gain and a
+    brightness offset, each up to ``strength`` (0.4: gains 0.6-1.4, offsets +-0.4 x 64 levels).
 
-    def __init__(self, *, crop_px: int, scales=CROP_SCALES):
-        self.crop_px, self.scales = crop_px, tuple(scales)
+    Why: a model trained on 20 waters can key on the water's colour instead of the robot's
+    motion (RESULTS.md); varying the tint per clip takes that shortcut away. Pixels in [0, 255].
+    """
+    contrast, gain_r, gain_g, gain_b, offset = 1.0 + strength * rng.uniform(-1.0, 1.0, size=5)
+    gains = torch.tensor([gain_r, gain_g, gain_b], dtype=clip.dtype).view(3, 1, 1)
+    mean = clip.mean()
+    clip = (clip - mean) * float(contrast) + mean
+    return (clip * gains + 64.0 * (float(offset) - 1.0)).clamp_(0.0, 255.0)
+
+
+class TrainTransform:
+    """Multi-scale random crop, resize to ``crop_px``, optional flip and tint, normalise."""
+
+    def __init__(self, *, crop_px: int, scales=CROP_SCALES, color_jitter: float = 0.0):
+        self.crop_px, self.scales, self.color_jitter = crop_px, tuple(scales), color_jitter
 
     def __call__(self, frames: np.ndarray, *, rng, flip: bool) -> torch.Tensor:
         clip = to_tensor(frames)
         top, left, size = multiscale_crop_box(*clip.shape[-2:], scales=self.scales, rng=rng)
         clip = resize(crop(clip, top=top, left=left, size=size), size_px=self.crop_px)
+        if self.color_jitter > 0:  # drawn after the crop: with it off, crops are unchanged
+            clip = color_jitter(clip, strength=self.color_jitter, rng=rng)
         return normalize(hflip(clip) if flip else clip)
 
 
@@ -460,12 +476,15 @@ class TrainClips(Dataset):
         flip: bool = True,
         cache: FrameCache | None = None,
         crop_scales: Sequence[float] = CROP_SCALES,
+        color_jitter: float = 0.0,
     ):
         self.records = list(records)
         self.num_frames, self.frame_step = num_frames, frame_step
         self.crop_px, self.seed, self.cache = crop_px, seed, cache
         self.partners = mirror_partners(classes) if flip else [None] * len(classes)
-        self.transform = TrainTransform(crop_px=crop_px, scales=crop_scales)
+        self.transform = TrainTransform(
+            crop_px=crop_px, scales=crop_scales, color_jitter=color_jitter
+        )
 
     def __len__(self) -> int:
         return len(self.records)

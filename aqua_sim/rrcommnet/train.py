@@ -56,6 +56,7 @@ _RUN_DEFINING = (
     "val_conditions",
     "flip",
     "crop_scales",
+    "color_jitter",
     "bf16",
     "model_overrides",
 )
@@ -79,6 +80,7 @@ class TrainOptions:
     val_conditions: int = 2
     flip: bool = True
     crop_scales: tuple[float, ...] = rdata.CROP_SCALES  # of the short side, drawn per clip
+    color_jitter: float = 0.0  # per-clip tint strength (rdata.color_jitter); 0: the paper's recipe
     bf16: bool = True  # CPU only: bfloat16 autocast (CUDA always uses mixed precision)
     channels_last: bool = True
     device: str = "auto"
@@ -106,6 +108,10 @@ class TrainOptions:
             (
                 len(self.crop_scales) > 0 and all(0.3 <= c <= 1.0 for c in self.crop_scales),
                 f"--crop-scales must lie in [0.3, 1], got {self.crop_scales}",
+            ),
+            (
+                0.0 <= self.color_jitter < 1.0,
+                f"--color-jitter must lie in [0, 1), got {self.color_jitter}",
             ),
             (
                 0.0 <= self.warmup_frac < 1.0,
@@ -285,8 +291,9 @@ def validate(
 
 def _check_resume(options: TrainOptions, ckpt: dict, path: Path) -> None:
     stored = ckpt["options"]
-    for name in _RUN_DEFINING:
-        if stored.get(name) != getattr(options, name):
+    defaults = {f.name: f.default for f in dataclasses.fields(TrainOptions)}
+    for name in _RUN_DEFINING:  # an option newer than the checkpoint had its default then
+        if stored.get(name, defaults[name]) != getattr(options, name):
             raise ValueError(
                 f"cannot resume {path}: {name}={getattr(options, name)!r} differs from the run's "
                 f"{stored.get(name)!r}; resume with the run's options or start a new --out"
@@ -344,6 +351,7 @@ def train(options: TrainOptions) -> dict:
         flip=options.flip,
         cache=cache,
         crop_scales=options.crop_scales,
+        color_jitter=options.color_jitter,
     )
     loader = DataLoader(
         train_set,
