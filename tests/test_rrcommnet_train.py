@@ -120,6 +120,13 @@ def test_bad_runs_are_refused(dataset_root, tmp_path):
         train(_options(dataset_root, out, epochs=2))
     with pytest.raises(ValueError, match="lr=0.1 differs"):
         train(_options(dataset_root, out, epochs=2, lr=0.1, resume=True))
+    with pytest.raises(ValueError, match="color_jitter=0.4 differs"):
+        train(_options(dataset_root, out, epochs=2, color_jitter=0.4, resume=True))
+    # A checkpoint from before an option existed resumes when the option keeps its default.
+    ckpt = load_checkpoint(out / "last.pt")
+    del ckpt["options"]["color_jitter"]
+    torch.save(ckpt, out / "last.pt")
+    assert train(_options(dataset_root, out, epochs=2, resume=True))["epochs_done"] == 2
     with pytest.raises(FileNotFoundError, match="no checkpoint"):
         train(_options(dataset_root, tmp_path / "new", resume=True))
     with pytest.raises(rdata.DatasetError, match="cannot hold out 2"):
