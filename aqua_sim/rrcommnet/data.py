@@ -338,11 +338,11 @@ def color_jitter(clip: torch.Tensor, *, strength: float, rng) -> torch.Tensor:
     Why: a model trained on 20 waters can key on the water's colour instead of the robot's
     motion (RESULTS.md); varying the tint per clip takes that shortcut away. Pixels in [0, 255].
     """
-    contrast, gain_r, gain_g, gain_b, offset = 1.0 + strength * rng.uniform(-1.0, 1.0, size=5)
-    gains = torch.tensor([gain_r, gain_g, gain_b], dtype=clip.dtype).view(3, 1, 1)
+    u = strength * rng.uniform(-1.0, 1.0, size=5)  # contrast, R, G, B gains, brightness
+    gains = torch.tensor(1.0 + u[1:4], dtype=clip.dtype).view(3, 1, 1)
     mean = clip.mean()
-    clip = (clip - mean) * float(contrast) + mean
-    return (clip * gains + 64.0 * (float(offset) - 1.0)).clamp_(0.0, 255.0)
+    clip = (clip - mean) * float(1.0 + u[0]) + mean
+    return (clip * gains + 64.0 * float(u[4])).clamp_(0.0, 255.0)
 
 
 class TrainTransform:
