@@ -293,10 +293,11 @@ def _check_resume(options: TrainOptions, ckpt: dict, path: Path) -> None:
     stored = ckpt["options"]
     defaults = {f.name: f.default for f in dataclasses.fields(TrainOptions)}
     for name in _RUN_DEFINING:  # an option newer than the checkpoint had its default then
-        if stored.get(name, defaults[name]) != getattr(options, name):
+        then = stored.get(name, defaults[name])
+        if then != getattr(options, name):
             raise ValueError(
                 f"cannot resume {path}: {name}={getattr(options, name)!r} differs from the run's "
-                f"{stored.get(name)!r}; resume with the run's options or start a new --out"
+                f"{then!r}; resume with the run's options or start a new --out"
             )
     if options.epochs < ckpt["epoch"]:
         raise ValueError(
