@@ -183,6 +183,36 @@ def test_color_jitter_tints_each_clip_alike_in_every_frame():
     assert shift.max() - shift.min() > 2.0
 
 
+def _water_cast(frames: np.ndarray) -> np.ndarray:
+    """The same scene in a dimmer, browner water: per-channel gain and offset, exact in uint8."""
+    return (frames.astype(np.int32) * np.array([2, 1, 3]) + np.array([10, 40, 5])).astype(
+        np.uint8
+    )
+
+
+def test_clip_normalisation_removes_a_water_cast():
+    frames = np.random.default_rng(2).integers(20, 80, (8, 64, 80, 3), dtype=np.uint8)
+    cast = _water_cast(frames)
+    for norm in ("dataset", "clip"):
+        transform = rdata.TrainTransform(crop_px=48, input_norm=norm)
+        a = transform(frames, rng=np.random.default_rng(3), flip=True)
+        b = transform(cast, rng=np.random.default_rng(3), flip=True)
+        if norm == "clip":
+            torch.testing.assert_close(a, b, atol=1e-4, rtol=1e-4)
+        else:  # the paper's fixed mean keeps the cast
+            assert (a - b).abs().mean() > 10.0
+    # Every crop of the test batch is standardised on its own, per channel.
+    batch = rdata.TenCropTransform(crop_px=48, input_norm="clip")(cast)
+    torch.testing.assert_close(batch.mean(dim=(1, 3, 4)), torch.zeros(10, 3), atol=1e-4, rtol=0)
+    std = batch.std(dim=(1, 3, 4), correction=0)
+    torch.testing.assert_close(std, torch.ones(10, 3), atol=1e-4, rtol=0)
+    # A flat clip is not blown up into noise: the std floor keeps it at zero.
+    flat = np.full((4, 55, 55, 3), 90, dtype=np.uint8)
+    assert rdata.CenterCropTransform(crop_px=48, input_norm="clip")(flat).abs().max() == 0
+    with pytest.raises(ValueError, match=r"unknown input_norm 'gray'.*'dataset', 'clip'"):
+        rdata.normalize_input(torch.zeros(2, 3, 8, 8), "gray")
+
+
 def test_ten_crop_test_batch():
     frames = np.random.default_rng(0).integers(0, 256, (64, 128, 160, 3), dtype=np.uint8)
     batch = rdata.TenCropTransform(crop_px=112)(frames)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -21,7 +22,12 @@ from aqua_sim.cli import main
 from aqua_sim.rrcommnet import data as rdata
 from aqua_sim.rrcommnet import evaluate as reval
 from aqua_sim.rrcommnet.model import get_config
-from aqua_sim.rrcommnet.train import TrainOptions, train
+from aqua_sim.rrcommnet.train import (
+    TrainOptions,
+    load_checkpoint,
+    model_from_checkpoint,
+    train,
+)
 
 
 @pytest.fixture(scope="module")
@@ -83,6 +89,28 @@ def test_flipped_crops_credit_the_mirror_partner():
         model, _left_bright_frames(), classes=["DANGER", "YES", "COLLECT_DATA"]
     )
     torch.testing.assert_close(probs[0], probs[2])
+
+
+def test_a_clip_normalised_model_scores_a_water_cast_alike(dataset_root, tmp_path):
+    """Trained with --input-norm clip, the checkpoint says so and the 10-crop protocol uses it:
+    a per-channel gain and offset of the whole clip leaves the probabilities as they were."""
+    rc = main(
+        ["train", "--data", str(dataset_root), "--out", str(tmp_path / "r"),
+         "--model", "rrcommnet-tiny", "--epochs", "1", "--batch", "3", "--val", "none",
+         "--workers", "0", "--input-norm", "clip", "--no-progress"]
+    )  # fmt: skip
+    assert rc == 0
+    model, classes = model_from_checkpoint(load_checkpoint(tmp_path / "r" / "last.pt"))
+    assert model.config.input_norm == "clip"
+    record = rdata.open_dataset(dataset_root).split("train")[0]
+    frames = rdata.decode_all_frames(record.path, crop_px=model.config.crop_px) // 4
+    cast = (frames.astype(np.int32) * np.array([2, 1, 3]) + np.array([10, 40, 5])).astype(np.uint8)
+    plain, _, _ = reval.predict_frames(model, torch.from_numpy(frames), classes=classes)
+    tinted, _, _ = reval.predict_frames(model, torch.from_numpy(cast), classes=classes)
+    torch.testing.assert_close(plain, tinted, atol=1e-4, rtol=1e-3)
+    model.config = dataclasses.replace(model.config, input_norm="dataset")  # the paper's input
+    tinted, _, _ = reval.predict_frames(model, torch.from_numpy(cast), classes=classes)
+    assert not torch.allclose(plain, tinted, atol=1e-4, rtol=1e-3)
 
 
 def test_summary_metrics_by_hand():

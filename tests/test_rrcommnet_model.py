@@ -142,6 +142,11 @@ def test_config_round_trip_and_validation():
         get_config("rrcommnet", num_classes=15, inner_widths=(100, 256, 512, 1024))
     with pytest.raises(ValueError, match="unknown RRCommNet config fields"):
         RRCommNetConfig.from_dict({**config.to_dict(), "depth": 101})
+    with pytest.raises(ValueError, match=r"unknown input_norm 'gray'.*'dataset', 'clip'"):
+        get_config("rrcommnet-cpu", num_classes=15, input_norm="gray")
+    # A checkpoint written before the option existed reads as the paper's normalisation.
+    old = {k: v for k, v in config.to_dict().items() if k != "input_norm"}
+    assert RRCommNetConfig.from_dict(old).input_norm == "dataset"
 
 
 def test_cli_lists_the_variants():

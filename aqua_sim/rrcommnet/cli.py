@@ -78,6 +78,12 @@ def register(subparsers) -> None:
         help="random per-clip tint (contrast, channel gains, brightness up to S, e.g. 0.4) "
         "against keying on water colour; default 0 (off, the paper's recipe)",
     )
+    p.add_argument(
+        "--input-norm",
+        choices=("dataset", "clip"),
+        help="input normalisation: dataset (one mean pixel, the paper's) or clip (each input "
+        "standardised per colour channel); default: the variant's",
+    )
     p.add_argument("--no-flip", action="store_true", help="no horizontal flips in training")
     p.add_argument(
         "--fp32",
@@ -197,6 +203,7 @@ def _train(args: argparse.Namespace) -> int:
         resume=args.resume,
         stop_after=args.stop_after,
         progress=not args.no_progress,
+        model_overrides={} if args.input_norm is None else {"input_norm": args.input_norm},
     )
     try:
         summary = train(options)

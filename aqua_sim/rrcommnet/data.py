@@ -37,12 +37,15 @@ import torch.nn.functional as F
 from av.video.reformatter import VideoReformatter
 from torch.utils.data import Dataset, Sampler
 
+from aqua_sim.rrcommnet.model import INPUT_NORMS
+
 # Kinetics models of 3D-ResNets-PyTorch take pixels in [0, 255] minus this mean, no std
 # division; the same convention keeps pretrained weights usable and is harmless from scratch.
 PIXEL_MEAN = (114.7748, 107.7354, 99.4750)
 PIXEL_STD = (1.0, 1.0, 1.0)
 CROP_SCALES = (1.0, 0.875, 0.75, 0.66)  # of the short side (Wang et al.'s multi-scale crop)
 TEST_RESIZE_RATIO = 0.875  # crop_px / working short side, e.g. 112 / 128
+CLIP_STD_FLOOR = 1.0  # pixel levels of 255: a flat clip is not amplified into pure noise
 MIRROR_SAFE_MESSAGES = frozenset({"YES", "NO", "ASCEND", "DESCEND"})
 SPLITS = ("train", "test")
 
@@ -305,6 +308,29 @@ def normalize(clip: torch.Tensor, *, mean=PIXEL_MEAN, std=PIXEL_STD) -> torch.Te
     return (clip - m) / s
 
 
+def standardize(clip: torch.Tensor, *, std_floor: float = CLIP_STD_FLOOR) -> torch.Tensor:
+    """Each colour channel of each input to zero mean, unit std over its frames and pixels.
+
+    ``[..., T, 3, H, W]``: the statistics are taken per leading index (one per crop of a
+    10-crop batch) and channel. Why: a water's colour cast and contrast are constants of a
+    clip, so removing them leaves the robot and its motion; a dim, low-contrast water (a tannin
+    lake, a turbid estuary) then looks as contrasty as a clear one (RESULTS.md).
+    """
+    dims = (-4, -2, -1)
+    mean = clip.mean(dim=dims, keepdim=True)
+    std = clip.std(dim=dims, keepdim=True, correction=0).clamp_min(std_floor)
+    return (clip - mean) / std
+
+
+def normalize_input(clip: torch.Tensor, input_norm: str) -> torch.Tensor:
+    """Normalise a network input the way ``input_norm`` (one of INPUT_NORMS) says."""
+    if input_norm == "dataset":
+        return normalize(clip)
+    if input_norm == "clip":
+        return standardize(clip)
+    raise ValueError(f"unknown input_norm {input_norm!r}; choose one of {INPUT_NORMS}")
+
+
 def multiscale_crop_box(
     height: int, width: int, *, scales=CROP_SCALES, rng
 ) -> tuple[int, int, int]:
@@ -348,8 +374,16 @@ def color_jitter(clip: torch.Tensor, *, strength: float, rng) -> torch.Tensor:
 class TrainTransform:
     """Multi-scale random crop, resize to ``crop_px``, optional flip and tint, normalise."""
 
-    def __init__(self, *, crop_px: int, scales=CROP_SCALES, color_jitter: float = 0.0):
+    def __init__(
+        self,
+        *,
+        crop_px: int,
+        scales=CROP_SCALES,
+        color_jitter: float = 0.0,
+        input_norm: str = "dataset",
+    ):
         self.crop_px, self.scales, self.color_jitter = crop_px, tuple(scales), color_jitter
+        self.input_norm = input_norm
 
     def __call__(self, frames: np.ndarray, *, rng, flip: bool) -> torch.Tensor:
         clip = to_tensor(frames)
@@ -357,29 +391,29 @@ class TrainTransform:
         clip = resize(crop(clip, top=top, left=left, size=size), size_px=self.crop_px)
         if self.color_jitter > 0:  # drawn after the crop: with it off, crops are unchanged
             clip = color_jitter(clip, strength=self.color_jitter, rng=rng)
-        return normalize(hflip(clip) if flip else clip)
+        return normalize_input(hflip(clip) if flip else clip, self.input_norm)
 
 
 class CenterCropTransform:
     """Centre crop of ``crop_px`` from the working-size frames, normalised (validation)."""
 
-    def __init__(self, *, crop_px: int):
-        self.crop_px = crop_px
+    def __init__(self, *, crop_px: int, input_norm: str = "dataset"):
+        self.crop_px, self.input_norm = crop_px, input_norm
 
     def __call__(self, frames: np.ndarray | torch.Tensor) -> torch.Tensor:
         clip = to_tensor(frames)
         top, left = five_crop_boxes(*clip.shape[-2:], size=self.crop_px)[4]
-        return normalize(crop(clip, top=top, left=left, size=self.crop_px))
+        return normalize_input(crop(clip, top=top, left=left, size=self.crop_px), self.input_norm)
 
 
 class TenCropTransform:
     """The paper's test input: 10 crops of ``crop_px``, normalised, ``[10, T, 3, s, s]``."""
 
-    def __init__(self, *, crop_px: int):
-        self.crop_px = crop_px
+    def __init__(self, *, crop_px: int, input_norm: str = "dataset"):
+        self.crop_px, self.input_norm = crop_px, input_norm
 
     def __call__(self, frames: np.ndarray | torch.Tensor) -> torch.Tensor:
-        return normalize(ten_crop(to_tensor(frames), size=self.crop_px))
+        return normalize_input(ten_crop(to_tensor(frames), size=self.crop_px), self.input_norm)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -477,13 +511,14 @@ class TrainClips(Dataset):
         cache: FrameCache | None = None,
         crop_scales: Sequence[float] = CROP_SCALES,
         color_jitter: float = 0.0,
+        input_norm: str = "dataset",
     ):
         self.records = list(records)
         self.num_frames, self.frame_step = num_frames, frame_step
         self.crop_px, self.seed, self.cache = crop_px, seed, cache
         self.partners = mirror_partners(classes) if flip else [None] * len(classes)
         self.transform = TrainTransform(
-            crop_px=crop_px, scales=crop_scales, color_jitter=color_jitter
+            crop_px=crop_px, scales=crop_scales, color_jitter=color_jitter, input_norm=input_norm
         )
 
     def __len__(self) -> int:

@@ -52,7 +52,7 @@ def predict_frames(
     """
     device = device or torch.device("cpu")
     config = model.config
-    transform = rdata.TenCropTransform(crop_px=config.crop_px)
+    transform = rdata.TenCropTransform(crop_px=config.crop_px, input_norm=config.input_norm)
     perm = torch.tensor(rdata.mirror_permutation(classes), device=device)
     model.eval()
     t0 = time.perf_counter()

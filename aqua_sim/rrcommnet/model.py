@@ -22,6 +22,11 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+# How a clip becomes network input (data.normalize_input): "dataset" subtracts one fixed mean
+# pixel (the paper's recipe, what Kinetics weights expect); "clip" standardises each input per
+# colour channel over its own frames and pixels.
+INPUT_NORMS = ("dataset", "clip")
+
 
 @dataclasses.dataclass(frozen=True)
 class RRCommNetConfig:
@@ -46,6 +51,7 @@ class RRCommNetConfig:
     num_frames: int = 64
     frame_step: int = 1
     crop_px: int = 112
+    input_norm: str = "dataset"  # one of INPUT_NORMS
 
     def __post_init__(self):
         stages = len(self.blocks_per_stage)
@@ -70,6 +76,8 @@ class RRCommNetConfig:
             raise ValueError("mask_prob and dropout must lie in [0, 1)")
         if self.num_frames < 1 or self.frame_step < 1 or self.crop_px < 16:
             raise ValueError("num_frames and frame_step must be positive and crop_px at least 16")
+        if self.input_norm not in INPUT_NORMS:
+            raise ValueError(f"unknown input_norm {self.input_norm!r}; choose one of {INPUT_NORMS}")
 
     @property
     def window_frames(self) -> int:

@@ -272,7 +272,7 @@ def validate(
         worker_init_fn=rdata.worker_init,
         generator=rdata.loader_generator(),
     )
-    transform = rdata.CenterCropTransform(crop_px=config.crop_px)
+    transform = rdata.CenterCropTransform(crop_px=config.crop_px, input_norm=config.input_norm)
     correct = 0
     for frames, label, _ in loader:
         chunks = rdata.test_chunks(
@@ -353,6 +353,7 @@ def train(options: TrainOptions) -> dict:
         cache=cache,
         crop_scales=options.crop_scales,
         color_jitter=options.color_jitter,
+        input_norm=config.input_norm,
     )
     loader = DataLoader(
         train_set,
