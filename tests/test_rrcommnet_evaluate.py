@@ -116,9 +116,9 @@ def test_a_clip_normalised_model_scores_a_water_cast_alike(dataset_root, tmp_pat
 def test_summary_metrics_by_hand():
     classes = ["A", "B", "C", "D"]
     p = [
-        reval.ClipPrediction("a1", 0, (0.7, 0.2, 0.1, 0.0), 1.0, 2),  # right
-        reval.ClipPrediction("a2", 0, (0.2, 0.5, 0.3, 0.0), 3.0, 2),  # wrong, 0 in top 3
-        reval.ClipPrediction("b1", 1, (0.2, 0.05, 0.15, 0.6), 2.0, 1),  # wrong, 1 not in top 3
+        reval.ClipPrediction("a1", 0, (0.7, 0.2, 0.1, 0.0), 1.0, 2, "lake"),  # right
+        reval.ClipPrediction("a2", 0, (0.2, 0.5, 0.3, 0.0), 3.0, 2, "pool"),  # wrong, 0 in top 3
+        reval.ClipPrediction("b1", 1, (0.2, 0.05, 0.15, 0.6), 2.0, 1, "pool"),  # wrong, not top 3
     ]
     s = reval.summarize(p, classes)
     assert s["overall"]["accuracy"] == pytest.approx(1 / 3)
@@ -134,6 +134,15 @@ def test_summary_metrics_by_hand():
     assert table[2] == "| A | 50.00 | 0.450 | 2.000 |"
     assert table[4] == "| C | - | - | - |"
     assert table[-1] == "| **Overall** | 33.33 | 0.317 | 2.000 |"
+    assert s["per_condition"]["lake"]["accuracy"] == 1.0
+    pool = s["per_condition"]["pool"]
+    assert pool["clips"] == 2 and pool["accuracy"] == 0.0
+    assert pool["recognition_probability"] == pytest.approx((0.2 + 0.05) / 2)
+    assert pool["most_predicted"] == "B" and pool["most_predicted_clips"] == 1  # tie: first
+    assert reval.condition_table(s).splitlines()[2:] == [
+        "| lake | 1 | 100.00 | 0.700 | A (1 of 1) |",
+        "| pool | 2 | 0.00 | 0.125 | B (1 of 2) |",
+    ]
 
 
 def test_cli_evaluate_writes_the_report(checkpoint, dataset_root, tmp_path, capsys):
@@ -171,6 +180,10 @@ def test_cli_evaluate_writes_the_report(checkpoint, dataset_root, tmp_path, caps
     assert all(
         matrix[rdata.open_dataset(dataset_root).classes.index(lb)].sum() == 2 for lb in TINY_LABELS
     )
+    conditions = {c.condition for c in rdata.open_dataset(dataset_root).split("train")}
+    assert set(metrics["per_condition"]) == conditions
+    assert sum(v["clips"] for v in metrics["per_condition"].values()) == 6
+    assert len((out / name / "conditions.md").read_text().splitlines()) == 2 + len(conditions)
     image = matplotlib.image.imread(out / name / "confusion.png")
     assert image.ndim == 3 and image.shape[0] > 300
     table = (out / "table.md").read_text().splitlines()

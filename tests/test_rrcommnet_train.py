@@ -127,6 +127,13 @@ def test_bad_runs_are_refused(dataset_root, tmp_path):
     del ckpt["options"]["color_jitter"]
     torch.save(ckpt, out / "last.pt")
     assert train(_options(dataset_root, out, epochs=2, resume=True))["epochs_done"] == 2
+    # A run whose variant's defaults have changed since: the differing field is named.
+    ckpt = load_checkpoint(out / "last.pt")
+    other = {"dataset": "clip", "clip": "dataset"}
+    ckpt["config"]["input_norm"] = other[ckpt["config"]["input_norm"]]
+    torch.save(ckpt, out / "last.pt")
+    with pytest.raises(ValueError, match=r"model config in input_norm="):
+        train(_options(dataset_root, out, epochs=3, resume=True))
     with pytest.raises(FileNotFoundError, match="no checkpoint"):
         train(_options(dataset_root, tmp_path / "new", resume=True))
     with pytest.raises(rdata.DatasetError, match="cannot hold out 2"):

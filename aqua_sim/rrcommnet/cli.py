@@ -122,8 +122,8 @@ def register(subparsers) -> None:
         "evaluate",
         help="evaluate checkpoints with the paper's 10-crop protocol",
         description="Score every clip of a split: consecutive windows, 10 crops each, averaged "
-        "scores, softmax. Writes metrics.json, confusion.json, confusion.png per checkpoint and "
-        "a Table III-style table.md.",
+        "scores, softmax. Writes metrics.json, confusion.json, confusion.png and conditions.md "
+        "(per water) per checkpoint and a Table III-style table.md.",
     )
     p.add_argument(
         "--checkpoint",

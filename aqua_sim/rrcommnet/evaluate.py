@@ -36,6 +36,7 @@ class ClipPrediction:
     probabilities: tuple[float, ...]
     inference_time_s: float
     windows: int
+    condition: str = ""  # the water the clip was rendered in (metadata.jsonl)
 
     @property
     def predicted(self) -> int:
@@ -98,7 +99,12 @@ def evaluate_records(
         )
         predictions.append(
             ClipPrediction(
-                records[index].rel_path, int(label), tuple(probs.tolist()), seconds, windows
+                records[index].rel_path,
+                int(label),
+                tuple(probs.tolist()),
+                seconds,
+                windows,
+                records[index].condition,
             )
         )
     return predictions
@@ -134,10 +140,21 @@ def summarize(predictions: list[ClipPrediction], classes) -> dict:
     per_message = {
         name: stats([p for p in predictions if p.label_id == i]) for i, name in enumerate(classes)
     }
+    per_condition = {}
+    for condition in sorted({p.condition for p in predictions}):
+        subset = [p for p in predictions if p.condition == condition]
+        counts = np.bincount([p.predicted for p in subset], minlength=n)
+        top = int(np.argmax(counts))
+        # The most frequent answer shows a model that answers the water, not the robot.
+        per_condition[condition] = stats(subset) | {
+            "most_predicted": classes[top],
+            "most_predicted_clips": int(counts[top]),
+        }
     return {
         "classes": list(classes),
         "overall": stats(predictions),
         "per_message": per_message,
+        "per_condition": per_condition,
         "confusion_matrix": matrix.tolist(),
         "clips": [dataclasses.asdict(p) | {"predicted": p.predicted} for p in predictions],
     }
@@ -170,6 +187,21 @@ def table_iii(results: dict[str, dict]) -> str:
                 _fmt(s["inference_time_s"], 1, 3),
             ]
         lines.append("| " + " | ".join(values) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def condition_table(summary: dict) -> str:
+    """Markdown table of one model per water: accuracy, probability, its most frequent answer."""
+    lines = [
+        "| condition | clips | accuracy (%) | probability | most frequent prediction |",
+        "|:---|---:|---:|---:|:---|",
+    ]
+    for condition, s in summary["per_condition"].items():
+        lines.append(
+            f"| {condition or '-'} | {s['clips']} | {_fmt(s['accuracy'], 100)} | "
+            f"{_fmt(s['recognition_probability'], 1, 3)} | "
+            f"{s['most_predicted']} ({s['most_predicted_clips']} of {s['clips']}) |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -211,9 +243,11 @@ def save_confusion_png(matrix, classes, path: Path, *, title: str) -> None:
 
 
 def write_report(summary: dict, out: Path, *, name: str) -> None:
-    """``metrics.json``, ``confusion.json`` and ``confusion.png`` of one model under ``out``."""
+    """``metrics.json``, ``confusion.json``, ``confusion.png`` and ``conditions.md`` (per water)
+    of one model under ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     (out / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
+    (out / "conditions.md").write_text(condition_table(summary))
     (out / "confusion.json").write_text(
         json.dumps(
             {

@@ -123,6 +123,9 @@ VARIANTS: dict[str, RRCommNetConfig] = {
         num_frames=32,
         frame_step=2,
         crop_px=64,
+        # Trained from scratch, per-clip standardisation learns faster and transfers better to
+        # unseen water than the paper's fixed mean (RESULTS.md: 28.0 % against 18.7 %).
+        input_norm="clip",
     ),
     # For smoke runs and tests (seconds per epoch on a handful of clips): three stages, so the
     # last batch norms still see 3 x 3 positions per clip at 48 px.

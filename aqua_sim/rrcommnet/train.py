@@ -376,9 +376,16 @@ def train(options: TrainOptions) -> dict:
         ckpt = load_checkpoint(last_path)
         _check_resume(options, ckpt, last_path)
         check_classes(ckpt["class_names"], dataset, last_path)
-        if RRCommNetConfig.from_dict(ckpt["config"]) != config:
+        stored = RRCommNetConfig.from_dict(ckpt["config"])
+        if stored != config:
+            fields = [
+                f"{f.name}={getattr(config, f.name)!r} (run: {getattr(stored, f.name)!r})"
+                for f in dataclasses.fields(RRCommNetConfig)
+                if getattr(config, f.name) != getattr(stored, f.name)
+            ]
             raise ValueError(
-                f"cannot resume {last_path}: its model config differs from --model {options.model}"
+                f"cannot resume {last_path}: --model {options.model} differs from the run's "
+                f"model config in {', '.join(fields)}"
             )
         model.load_state_dict(ckpt["model"])
         optimizer.load_state_dict(ckpt["optimizer"])
