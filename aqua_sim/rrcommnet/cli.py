@@ -82,7 +82,8 @@ def register(subparsers) -> None:
         "--input-norm",
         choices=("dataset", "clip"),
         help="input normalisation: dataset (one mean pixel, the paper's) or clip (each input "
-        "standardised per colour channel); default: the variant's",
+        "standardised per colour channel); default: the variant's (clip for rrcommnet-cpu, "
+        "dataset for the others)",
     )
     p.add_argument("--no-flip", action="store_true", help="no horizontal flips in training")
     p.add_argument(

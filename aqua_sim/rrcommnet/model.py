@@ -8,7 +8,7 @@ a BERT block (learnable classification token and positional embedding) attends o
 a linear layer reads the message scores off the classification token.
 
 Clips enter as ``[batch, frames, 3, height, width]`` (the layout the data pipeline produces) and
-are normalised pixels (see ``data.normalize``). Module names match the 3D-ResNets-PyTorch
+are normalised pixels (see ``data.normalize_input``). Module names match the 3D-ResNets-PyTorch
 checkpoint layout (``conv1``, ``bn1``, ``layer1.0.conv2`` ...) so that Kinetics weights load by
 name (``load_pretrained_backbone``). No I/O here besides that loader.
 """
