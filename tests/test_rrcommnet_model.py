@@ -10,6 +10,7 @@ from rrcommnet_fixtures import one_torch_thread  # noqa: F401 - autouse fixture
 
 from aqua_sim.rrcommnet import cli as rcli
 from aqua_sim.rrcommnet.model import (
+    INPUT_NORMS,
     VARIANTS,
     RRCommNetConfig,
     build_rrcommnet,
@@ -151,6 +152,7 @@ def test_config_round_trip_and_validation():
 
 def test_cli_lists_the_variants():
     assert set(rcli.MODEL_NAMES) == set(VARIANTS)
+    assert rcli.INPUT_NORMS == INPUT_NORMS
 
 
 # --- pretrained weights in the 3D-ResNets-PyTorch layout ---------------------------------------

@@ -11,8 +11,10 @@ import argparse
 import sys
 from pathlib import Path
 
-# Kept in step with model.VARIANTS by a test; listed here so --help needs no torch import.
+# Kept in step with model.VARIANTS and model.INPUT_NORMS by tests; listed here so --help needs
+# no torch import.
 MODEL_NAMES = ("rrcommnet", "rrcommnet-skip", "rrcommnet-cpu", "rrcommnet-tiny")
+INPUT_NORMS = ("dataset", "clip")
 _DEFAULT_MODEL = "rrcommnet-cpu"
 
 
@@ -80,7 +82,7 @@ def register(subparsers) -> None:
     )
     p.add_argument(
         "--input-norm",
-        choices=("dataset", "clip"),
+        choices=INPUT_NORMS,
         help="input normalisation: dataset (one mean pixel, the paper's) or clip (each input "
         "standardised per colour channel); default: the variant's (clip for rrcommnet-cpu, "
         "dataset for the others)",
