@@ -13,12 +13,21 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 TINY_GESTURES = ("ascend", "descend", "battery_low")
 TINY_LABELS = ("ASCEND", "DESCEND", "BATTERY_LOW")
 TINY_CONDITIONS = ("pool_training_tank",)
 _CACHE_NAME = "rrcommnet_tiny_dataset"
+
+
+def water_cast(frames: np.ndarray) -> np.ndarray:
+    """The same scene in a dimmer, browner water: per-channel gain and offset, exact in uint8
+    for pixels up to 83."""
+    return (frames.astype(np.int32) * np.array([2, 1, 3]) + np.array([10, 40, 5])).astype(
+        np.uint8
+    )
 
 
 @pytest.fixture(autouse=True)

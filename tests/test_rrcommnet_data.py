@@ -12,6 +12,7 @@ from rrcommnet_fixtures import (
     copy_dataset,
     one_torch_thread,  # noqa: F401 - autouse fixture
     tiny_dataset,
+    water_cast,
 )
 from torch.utils.data import DataLoader
 
@@ -183,16 +184,9 @@ def test_color_jitter_tints_each_clip_alike_in_every_frame():
     assert shift.max() - shift.min() > 2.0
 
 
-def _water_cast(frames: np.ndarray) -> np.ndarray:
-    """The same scene in a dimmer, browner water: per-channel gain and offset, exact in uint8."""
-    return (frames.astype(np.int32) * np.array([2, 1, 3]) + np.array([10, 40, 5])).astype(
-        np.uint8
-    )
-
-
 def test_clip_normalisation_removes_a_water_cast():
     frames = np.random.default_rng(2).integers(20, 80, (8, 64, 80, 3), dtype=np.uint8)
-    cast = _water_cast(frames)
+    cast = water_cast(frames)
     for norm in ("dataset", "clip"):
         transform = rdata.TrainTransform(crop_px=48, input_norm=norm)
         a = transform(frames, rng=np.random.default_rng(3), flip=True)

@@ -16,6 +16,7 @@ from rrcommnet_fixtures import (
     copy_dataset,
     one_torch_thread,  # noqa: F401 - autouse fixture
     tiny_dataset,
+    water_cast,
 )
 
 from aqua_sim.cli import main
@@ -104,7 +105,7 @@ def test_a_clip_normalised_model_scores_a_water_cast_alike(dataset_root, tmp_pat
     assert model.config.input_norm == "clip"
     record = rdata.open_dataset(dataset_root).split("train")[0]
     frames = rdata.decode_all_frames(record.path, crop_px=model.config.crop_px) // 4
-    cast = (frames.astype(np.int32) * np.array([2, 1, 3]) + np.array([10, 40, 5])).astype(np.uint8)
+    cast = water_cast(frames)
     plain, _, _ = reval.predict_frames(model, torch.from_numpy(frames), classes=classes)
     tinted, _, _ = reval.predict_frames(model, torch.from_numpy(cast), classes=classes)
     torch.testing.assert_close(plain, tinted, atol=1e-4, rtol=1e-3)
