@@ -198,18 +198,24 @@ def test_warmup_then_cosine_schedule():
     assert values[-1] < 0.01
 
 
+def test_default_learning_rate_depends_on_the_starting_weights():
+    assert TrainOptions(data="d", out="o").lr == rtrain.SCRATCH_LR == 1e-3
+    assert TrainOptions(data="d", out="o", pretrained="k.pth").lr == rtrain.FINETUNE_LR == 1e-4
+    assert TrainOptions(data="d", out="o", pretrained="k.pth", lr=5e-4).lr == 5e-4
+
+
 def test_cli_defaults_are_the_trainers():
     from aqua_sim.cli import build_parser
 
     args = build_parser().parse_args(["train", "--data", "d", "--out", "o"])
     defaults = TrainOptions(data="d", out="o")
-    assert (args.model, args.epochs, args.batch, args.lr, args.accum) == (
+    assert (args.model, args.epochs, args.batch, args.accum) == (
         defaults.model,
         defaults.epochs,
         defaults.batch_size,
-        defaults.lr,
         defaults.accum_steps,
     )
+    assert TrainOptions(data="d", out="o", lr=args.lr).lr == defaults.lr
     assert args.crop_scales == defaults.crop_scales == rdata.CROP_SCALES
     assert args.color_jitter == defaults.color_jitter == 0.0
     assert (args.val, args.val_conditions, args.workers) == (

@@ -50,7 +50,13 @@ def register(subparsers) -> None:
         default=1,
         help="batches per optimizer step (gradient accumulation, default 1)",
     )
-    p.add_argument("--lr", type=float, default=1e-4, help="AdamW learning rate (default 1e-4)")
+    p.add_argument(
+        "--lr",
+        type=float,
+        default=None,
+        help="AdamW peak learning rate (default 1e-3 from scratch, 1e-4 with --pretrained, "
+        "the paper's fine-tuning rate)",
+    )
     p.add_argument("--weight-decay", type=float, default=0.01)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(

@@ -43,6 +43,10 @@ from aqua_sim.rrcommnet.model import (
 )
 
 CHECKPOINT_FORMAT = "aqua-sim-rrcommnet/1"
+# AdamW peak learning rates. The paper's 1e-4 fine-tunes Kinetics weights; from random weights
+# the CPU variant learns several times faster at 1e-3 (RESULTS.md, "Learning rate").
+FINETUNE_LR = 1e-4
+SCRATCH_LR = 1e-3
 # Options that define the run: a resume must not change them (it would not continue the run).
 _RUN_DEFINING = (
     "model",
@@ -72,7 +76,7 @@ class TrainOptions:
     epochs: int = 30
     batch_size: int = 8
     accum_steps: int = 1  # optimizer step every accum_steps batches (effective batch grows)
-    lr: float = 1e-4
+    lr: float | None = None  # AdamW peak; None: FINETUNE_LR with --pretrained, else SCRATCH_LR
     weight_decay: float = 0.01
     warmup_frac: float = 0.05  # linear warm-up over this fraction of all steps, then cosine
     seed: int = 0
@@ -92,6 +96,10 @@ class TrainOptions:
     stop_after: int | None = None  # end this invocation after that epoch (resume later)
     progress: bool = True
     model_overrides: dict = dataclasses.field(default_factory=dict)  # RRCommNetConfig fields
+
+    def __post_init__(self) -> None:
+        if self.lr is None:
+            self.lr = FINETUNE_LR if self.pretrained else SCRATCH_LR
 
     def validate(self) -> None:
         checks = [
