@@ -149,6 +149,32 @@ def test_test_chunks_cover_the_whole_clip():
     ]
 
 
+def test_whole_clip_sampling_spans_every_clip_in_order():
+    rng = np.random.default_rng(0)
+    for clip_frames in (20, 95, 611):  # shorter than, near and far beyond 32 frames
+        test = rdata.test_chunks(clip_frames, num_frames=32, frame_step=2, sampling="whole")
+        assert len(test) == 1 and len(test[0]) == 32
+        segment = clip_frames / 32
+        # The middle frame of each of 32 equal segments: first and last near the clip's ends.
+        assert test[0][0] == int(segment / 2) and test[0][-1] == int(clip_frames - segment / 2)
+        for _ in range(10):
+            drawn = rdata.training_indices(
+                clip_frames, num_frames=32, frame_step=2, sampling="whole", rng=rng
+            )
+            assert len(drawn) == 32 and np.all(np.diff(drawn) >= 0)
+            assert drawn.min() >= 0 and drawn.max() < clip_frames
+            # Each frame lies in its own segment, so the input spans the clip.
+            edges = np.arange(33) * segment
+            assert np.all((np.floor(edges[:-1]) <= drawn) & (drawn <= edges[1:]))
+    draws = {
+        tuple(rdata.training_indices(611, num_frames=32, frame_step=2, sampling="whole", rng=rng))
+        for _ in range(5)
+    }
+    assert len(draws) == 5  # training draws differ
+    with pytest.raises(ValueError, match="unknown temporal_sampling 'all'"):
+        rdata.test_chunks(100, num_frames=8, frame_step=1, sampling="all")
+
+
 def test_multiscale_crops_use_the_four_scales():
     rng = np.random.default_rng(0)
     sizes = set()

@@ -114,6 +114,31 @@ def test_a_clip_normalised_model_scores_a_water_cast_alike(dataset_root, tmp_pat
     assert not torch.allclose(plain, tinted, atol=1e-4, rtol=1e-3)
 
 
+def test_a_whole_clip_model_scores_one_input_spread_over_the_clip(dataset_root, tmp_path):
+    """Trained with --temporal-sampling whole, the checkpoint says so and the test protocol
+    scores one input of the middle frames of equal segments, not consecutive windows."""
+    rc = main(
+        ["train", "--data", str(dataset_root), "--out", str(tmp_path / "r"),
+         "--model", "rrcommnet-tiny", "--epochs", "1", "--batch", "3", "--val", "none",
+         "--workers", "0", "--temporal-sampling", "whole", "--no-progress"]
+    )  # fmt: skip
+    assert rc == 0
+    model, classes = model_from_checkpoint(load_checkpoint(tmp_path / "r" / "last.pt"))
+    assert model.config.temporal_sampling == "whole"
+    record = rdata.open_dataset(dataset_root).split("train")[0]
+    frames = torch.from_numpy(rdata.decode_all_frames(record.path, crop_px=model.config.crop_px))
+    assert len(frames) == 30  # the 8 input frames are 1, 5, 9, ..., 28: frame 0 is not one
+    changed = frames.clone()
+    changed[0] = 255 - changed[0]
+    whole, _, inputs = reval.predict_frames(model, frames, classes=classes)
+    assert inputs == 1
+    torch.testing.assert_close(reval.predict_frames(model, changed, classes=classes)[0], whole)
+    model.config = dataclasses.replace(model.config, temporal_sampling="window")
+    window, _, inputs = reval.predict_frames(model, frames, classes=classes)
+    assert inputs == 2  # windows of 16 frames: 0-15 and the end-aligned 14-29
+    assert not torch.allclose(reval.predict_frames(model, changed, classes=classes)[0], window)
+
+
 def test_summary_metrics_by_hand():
     classes = ["A", "B", "C", "D"]
     p = [

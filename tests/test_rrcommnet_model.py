@@ -11,6 +11,7 @@ from rrcommnet_fixtures import one_torch_thread  # noqa: F401 - autouse fixture
 from aqua_sim.rrcommnet import cli as rcli
 from aqua_sim.rrcommnet.model import (
     INPUT_NORMS,
+    TEMPORAL_SAMPLINGS,
     VARIANTS,
     RRCommNetConfig,
     build_rrcommnet,
@@ -148,11 +149,16 @@ def test_config_round_trip_and_validation():
     # A checkpoint written before the option existed reads as the paper's normalisation.
     old = {k: v for k, v in config.to_dict().items() if k != "input_norm"}
     assert RRCommNetConfig.from_dict(old).input_norm == "dataset"
+    with pytest.raises(ValueError, match=r"unknown temporal_sampling 'all'.*'window', 'whole'"):
+        get_config("rrcommnet-cpu", num_classes=15, temporal_sampling="all")
+    old = {k: v for k, v in config.to_dict().items() if k != "temporal_sampling"}
+    assert RRCommNetConfig.from_dict(old).temporal_sampling == "window"
 
 
 def test_cli_lists_the_variants():
     assert set(rcli.MODEL_NAMES) == set(VARIANTS)
     assert rcli.INPUT_NORMS == INPUT_NORMS
+    assert rcli.TEMPORAL_SAMPLINGS == TEMPORAL_SAMPLINGS
 
 
 # --- pretrained weights in the 3D-ResNets-PyTorch layout ---------------------------------------

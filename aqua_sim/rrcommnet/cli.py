@@ -11,10 +11,11 @@ import argparse
 import sys
 from pathlib import Path
 
-# Kept in step with model.VARIANTS and model.INPUT_NORMS by tests; listed here so --help needs
-# no torch import.
+# Kept in step with model.VARIANTS, INPUT_NORMS and TEMPORAL_SAMPLINGS by tests; listed here
+# so --help needs no torch import.
 MODEL_NAMES = ("rrcommnet", "rrcommnet-skip", "rrcommnet-cpu", "rrcommnet-tiny")
 INPUT_NORMS = ("dataset", "clip")
+TEMPORAL_SAMPLINGS = ("window", "whole")
 _DEFAULT_MODEL = "rrcommnet-cpu"
 
 
@@ -92,6 +93,13 @@ def register(subparsers) -> None:
         help="input normalisation: dataset (one mean pixel, the paper's) or clip (each input "
         "standardised per colour channel); default: the variant's (clip for rrcommnet-cpu, "
         "dataset for the others)",
+    )
+    p.add_argument(
+        "--temporal-sampling",
+        choices=TEMPORAL_SAMPLINGS,
+        help="frames of one input: window (the paper's: num_frames from one window; at test "
+        "every consecutive window) or whole (num_frames spread over the whole clip, one per "
+        "equal segment; one input per clip at test); default: the variant's (window)",
     )
     p.add_argument("--no-flip", action="store_true", help="no horizontal flips in training")
     p.add_argument(
@@ -212,7 +220,14 @@ def _train(args: argparse.Namespace) -> int:
         resume=args.resume,
         stop_after=args.stop_after,
         progress=not args.no_progress,
-        model_overrides={} if args.input_norm is None else {"input_norm": args.input_norm},
+        model_overrides={
+            name: value
+            for name, value in (
+                ("input_norm", args.input_norm),
+                ("temporal_sampling", args.temporal_sampling),
+            )
+            if value is not None
+        },
     )
     try:
         summary = train(options)

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -37,7 +36,7 @@ import torch.nn.functional as F
 from av.video.reformatter import VideoReformatter
 from torch.utils.data import Dataset, Sampler
 
-from aqua_sim.rrcommnet.model import INPUT_NORMS
+from aqua_sim.rrcommnet.model import INPUT_NORMS, TEMPORAL_SAMPLINGS
 
 # Kinetics models of 3D-ResNets-PyTorch take pixels in [0, 255] minus this mean, no std
 # division; the same convention keeps pretrained weights usable and is harmless from scratch.
@@ -261,11 +260,44 @@ def training_window(clip_frames: int, *, num_frames: int, frame_step: int, rng) 
     return (start + np.arange(0, span, frame_step)) % clip_frames
 
 
-def test_chunks(clip_frames: int, *, num_frames: int, frame_step: int) -> list[np.ndarray]:
-    """The whole clip as consecutive windows; the last is aligned to the clip's end.
+def whole_clip_frames(clip_frames: int, *, num_frames: int, rng=None) -> np.ndarray:
+    """``num_frames`` frames spread over the whole clip: one per equal segment, in order.
 
-    A clip shorter than one window gives one looped window.
+    With ``rng`` a random frame of each segment (training), without it the middle one (test).
+    A clip shorter than ``num_frames`` repeats frames, which keeps time order.
     """
+    edges = np.linspace(0.0, clip_frames, num_frames + 1)
+    offsets = 0.5 if rng is None else rng.random(num_frames)
+    positions = edges[:-1] + offsets * np.diff(edges)
+    return np.minimum(positions.astype(np.int64), clip_frames - 1)
+
+
+def training_indices(
+    clip_frames: int, *, num_frames: int, frame_step: int, sampling: str, rng
+) -> np.ndarray:
+    """The source frames of one training input under ``sampling`` (model.TEMPORAL_SAMPLINGS)."""
+    if sampling == "window":
+        return training_window(clip_frames, num_frames=num_frames, frame_step=frame_step, rng=rng)
+    if sampling == "whole":
+        return whole_clip_frames(clip_frames, num_frames=num_frames, rng=rng)
+    raise ValueError(f"unknown temporal_sampling {sampling!r}; choose one of {TEMPORAL_SAMPLINGS}")
+
+
+def test_chunks(
+    clip_frames: int, *, num_frames: int, frame_step: int, sampling: str = "window"
+) -> list[np.ndarray]:
+    """The inputs that cover a clip at test time, as source frame indices.
+
+    ``window``: the whole clip as consecutive windows, the last aligned to the clip's end; a
+    clip shorter than one window gives one looped window. ``whole``: one input, the middle
+    frame of each of ``num_frames`` equal segments.
+    """
+    if sampling == "whole":
+        return [whole_clip_frames(clip_frames, num_frames=num_frames)]
+    if sampling != "window":
+        raise ValueError(
+            f"unknown temporal_sampling {sampling!r}; choose one of {TEMPORAL_SAMPLINGS}"
+        )
     span = num_frames * frame_step
     if clip_frames <= span:
         return [np.arange(0, span, frame_step) % clip_frames]
@@ -496,7 +528,8 @@ class FrameCache:
 
 
 class TrainClips(Dataset):
-    """Training samples: a random window, multi-scale crop and mirror-aware flip per clip."""
+    """Training samples: random frames (a window or the whole clip), multi-scale crop and
+    mirror-aware flip per clip."""
 
     def __init__(
         self,
@@ -512,9 +545,11 @@ class TrainClips(Dataset):
         crop_scales: Sequence[float] = CROP_SCALES,
         color_jitter: float = 0.0,
         input_norm: str = "dataset",
+        temporal_sampling: str = "window",
     ):
         self.records = list(records)
         self.num_frames, self.frame_step = num_frames, frame_step
+        self.temporal_sampling = temporal_sampling
         self.crop_px, self.seed, self.cache = crop_px, seed, cache
         self.partners = mirror_partners(classes) if flip else [None] * len(classes)
         self.transform = TrainTransform(
@@ -528,8 +563,12 @@ class TrainClips(Dataset):
         epoch, index = key
         record = self.records[index]
         rng = np.random.default_rng([self.seed, epoch, index, 1])
-        indices = training_window(
-            record.frames, num_frames=self.num_frames, frame_step=self.frame_step, rng=rng
+        indices = training_indices(
+            record.frames,
+            num_frames=self.num_frames,
+            frame_step=self.frame_step,
+            sampling=self.temporal_sampling,
+            rng=rng,
         )
         if self.cache is None:
             frames = decode_frames(record.path, indices, crop_px=self.crop_px)
@@ -572,8 +611,3 @@ def loader_generator() -> torch.Generator:
 def worker_init(_worker_id: int) -> None:
     """One thread per DataLoader worker: the workers share the cores with the training step."""
     torch.set_num_threads(1)
-
-
-def num_chunks(clip_frames: int, *, num_frames: int, frame_step: int) -> int:
-    span = num_frames * frame_step
-    return 1 if clip_frames <= span else math.ceil(clip_frames / span)

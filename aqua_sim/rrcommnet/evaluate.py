@@ -1,6 +1,7 @@
 """The paper's test protocol and metrics: whole clips, 10 crops per window, averaged scores.
 
-Each clip is cut into consecutive windows of the model's length (``data.test_chunks``); each
+Each clip is cut into consecutive windows of the model's length (``data.test_chunks``; a model
+trained with ``temporal_sampling="whole"`` takes one input spread over the clip); each
 window is scored in 10 crops (four corners, centre, and the same flipped); scores are averaged
 over crops and windows, then a softmax gives the message probabilities. Flipped crops credit
 the mirror partner of a left/right message pair (``data.mirror_permutation``; the identity when
@@ -58,7 +59,10 @@ def predict_frames(
     model.eval()
     t0 = time.perf_counter()
     windows = rdata.test_chunks(
-        len(frames), num_frames=config.num_frames, frame_step=config.frame_step
+        len(frames),
+        num_frames=config.num_frames,
+        frame_step=config.frame_step,
+        sampling=config.temporal_sampling,
     )
     total = torch.zeros(config.num_classes, device=device)
     for indices in windows:

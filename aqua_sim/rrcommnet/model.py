@@ -26,6 +26,12 @@ from torch import nn
 # pixel (the paper's recipe, what Kinetics weights expect); "clip" standardises each input per
 # colour channel over its own frames and pixels.
 INPUT_NORMS = ("dataset", "clip")
+# Which frames of a clip make one input (data.training_indices, data.test_chunks): "window" is
+# the paper's (num_frames, every frame_step-th, from one window; at test every consecutive
+# window of the clip); "whole" spreads num_frames over the whole clip (one frame per equal
+# segment, a random one in training, the middle one at test), so one input sees all of a
+# gesture however long it is, and the frame spacing tells its duration.
+TEMPORAL_SAMPLINGS = ("window", "whole")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -52,6 +58,7 @@ class RRCommNetConfig:
     frame_step: int = 1
     crop_px: int = 112
     input_norm: str = "dataset"  # one of INPUT_NORMS
+    temporal_sampling: str = "window"  # one of TEMPORAL_SAMPLINGS; frame_step is for "window"
 
     def __post_init__(self):
         stages = len(self.blocks_per_stage)
@@ -78,6 +85,11 @@ class RRCommNetConfig:
             raise ValueError("num_frames and frame_step must be positive and crop_px at least 16")
         if self.input_norm not in INPUT_NORMS:
             raise ValueError(f"unknown input_norm {self.input_norm!r}; choose one of {INPUT_NORMS}")
+        if self.temporal_sampling not in TEMPORAL_SAMPLINGS:
+            raise ValueError(
+                f"unknown temporal_sampling {self.temporal_sampling!r}; "
+                f"choose one of {TEMPORAL_SAMPLINGS}"
+            )
 
     @property
     def window_frames(self) -> int:

@@ -11,8 +11,8 @@ one.
 Validation picks the best checkpoint. By default it holds out ``val_conditions`` whole water
 conditions of the training split (the test split stays unseen, as in the paper's protocol);
 ``val="test"`` validates on the test split instead, which makes the test figures optimistic.
-It scores the centre crop of every consecutive window of a clip (cheaper than the 10 crops
-of ``evaluate``).
+It scores the centre crop of every test input of a clip (``data.test_chunks``: consecutive
+windows, or one input over the whole clip), cheaper than the 10 crops of ``evaluate``.
 """
 
 from __future__ import annotations
@@ -269,7 +269,7 @@ def train_one_epoch(
 def validate(
     model, records, *, config: RRCommNetConfig, device, amp_dtype, workers: int, cache=None
 ) -> float:
-    """Accuracy over ``records``: centre crop of every consecutive window, scores averaged."""
+    """Accuracy over ``records``: centre crop of every test input of a clip, scores averaged."""
     if not records:
         return float("nan")
     model.eval()
@@ -284,7 +284,10 @@ def validate(
     correct = 0
     for frames, label, _ in loader:
         chunks = rdata.test_chunks(
-            len(frames), num_frames=config.num_frames, frame_step=config.frame_step
+            len(frames),
+            num_frames=config.num_frames,
+            frame_step=config.frame_step,
+            sampling=config.temporal_sampling,
         )
         batch = torch.stack([transform(frames[idx]) for idx in chunks]).to(device)
         with runtime.autocast(device, amp_dtype):
@@ -362,6 +365,7 @@ def train(options: TrainOptions) -> dict:
         crop_scales=options.crop_scales,
         color_jitter=options.color_jitter,
         input_norm=config.input_norm,
+        temporal_sampling=config.temporal_sampling,
     )
     loader = DataLoader(
         train_set,
