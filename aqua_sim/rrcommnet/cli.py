@@ -138,7 +138,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "evaluate",
         help="evaluate checkpoints with the paper's 10-crop protocol",
-        description="Score every clip of a split: consecutive windows, 10 crops each, averaged "
+        description="Score every clip of a split: consecutive windows (one input over the "
+        "whole clip for a model trained with --temporal-sampling whole), 10 crops each, averaged "
         "scores, softmax. Writes metrics.json, confusion.json, confusion.png and conditions.md "
         "(per water) per checkpoint and a Table III-style table.md.",
     )
