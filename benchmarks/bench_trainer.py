@@ -109,6 +109,8 @@ def _child_data(args) -> dict:
         frame_step=config.frame_step,
         crop_px=config.crop_px,
         seed=0,
+        input_norm=config.input_norm,
+        temporal_sampling=config.temporal_sampling,
     )
     rates = []
     for epoch in range(args.repeats + 1):

@@ -99,7 +99,8 @@ def register(subparsers) -> None:
         choices=TEMPORAL_SAMPLINGS,
         help="frames of one input: window (the paper's: num_frames from one window; at test "
         "every consecutive window) or whole (num_frames spread over the whole clip, one per "
-        "equal segment; one input per clip at test); default: the variant's (window)",
+        "equal segment; one input per clip at test); default: the variant's (whole for "
+        "rrcommnet-cpu, window for the others)",
     )
     p.add_argument("--no-flip", action="store_true", help="no horizontal flips in training")
     p.add_argument(

@@ -138,6 +138,9 @@ VARIANTS: dict[str, RRCommNetConfig] = {
         # Trained from scratch, per-clip standardisation learns faster and transfers better to
         # unseen water than the paper's fixed mean (RESULTS.md: 28.0 % against 18.7 %).
         input_norm="clip",
+        # 32 frames over the whole clip, not a 64-frame window of it: several messages share
+        # pieces that a window cannot tell apart (RESULTS.md, "Whole-clip sampling").
+        temporal_sampling="whole",
     ),
     # For smoke runs and tests (seconds per epoch on a handful of clips): three stages, so the
     # last batch norms still see 3 x 3 positions per clip at 48 px.
