@@ -101,7 +101,8 @@ def _child_data(args) -> dict:
     dataset = rdata.open_dataset(args.data)
     records = dataset.split("train")
     records = records[:: max(1, len(records) // args.clips)][: args.clips]  # spread over messages
-    config = get_config(args.model, num_classes=len(dataset.classes))
+    overrides = {"temporal_sampling": args.sampling} if args.sampling else {}
+    config = get_config(args.model, num_classes=len(dataset.classes), **overrides)
     clips = rdata.TrainClips(
         records,
         dataset.classes,
@@ -179,6 +180,7 @@ def main() -> int:
     parser.add_argument("--malloc", default="mallopt", help=argparse.SUPPRESS)
     parser.add_argument("--workers", type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument("--clips", type=int, default=6, help=argparse.SUPPRESS)
+    parser.add_argument("--sampling", help=argparse.SUPPRESS)  # the variant's when not given
     args = parser.parse_args()
     repeats = args.repeats or (2 if args.quick else 3)
 
