@@ -132,8 +132,12 @@ def test_bad_runs_are_refused(dataset_root, tmp_path):
     other = {"dataset": "clip", "clip": "dataset"}
     ckpt["config"]["input_norm"] = other[ckpt["config"]["input_norm"]]
     torch.save(ckpt, out / "last.pt")
-    with pytest.raises(ValueError, match=r"model config in input_norm="):
+    with pytest.raises(ValueError, match=r"model config in input_norm=.*pass the run's value"):
         train(_options(dataset_root, out, epochs=3, resume=True))
+    # Passing the run's value resumes it, though the run itself was started without it.
+    run_value = {"input_norm": ckpt["config"]["input_norm"]}
+    resumed = _options(dataset_root, out, epochs=3, resume=True, model_overrides=run_value)
+    assert train(resumed)["epochs_done"] == 3
     with pytest.raises(FileNotFoundError, match="no checkpoint"):
         train(_options(dataset_root, tmp_path / "new", resume=True))
     with pytest.raises(rdata.DatasetError, match="cannot hold out 2"):

@@ -62,8 +62,7 @@ _RUN_DEFINING = (
     "crop_scales",
     "color_jitter",
     "bf16",
-    "model_overrides",
-)
+)  # model_overrides are checked through the model config they resolve to (``train``)
 
 
 @dataclasses.dataclass
@@ -397,7 +396,8 @@ def train(options: TrainOptions) -> dict:
             ]
             raise ValueError(
                 f"cannot resume {last_path}: --model {options.model} differs from the run's "
-                f"model config in {', '.join(fields)}"
+                f"model config in {', '.join(fields)}; a variant's default may have changed "
+                "since the run began: pass the run's value (--input-norm, --temporal-sampling)"
             )
         model.load_state_dict(ckpt["model"])
         optimizer.load_state_dict(ckpt["optimizer"])
