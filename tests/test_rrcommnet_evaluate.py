@@ -92,19 +92,26 @@ def test_flipped_crops_credit_the_mirror_partner():
     torch.testing.assert_close(probs[0], probs[2])
 
 
-def test_a_clip_normalised_model_scores_a_water_cast_alike(dataset_root, tmp_path):
-    """Trained with --input-norm clip, the checkpoint says so and the 10-crop protocol uses it:
-    a per-channel gain and offset of the whole clip leaves the probabilities as they were."""
+def _cli_trained_tiny(dataset_root, tmp_path, *flags):
+    """A tiny model trained one epoch by ``aqua-sim train ... flags``, its class names, and the
+    decoded frames (uint8, working size) of the first training clip."""
     rc = main(
         ["train", "--data", str(dataset_root), "--out", str(tmp_path / "r"),
          "--model", "rrcommnet-tiny", "--epochs", "1", "--batch", "3", "--val", "none",
-         "--workers", "0", "--input-norm", "clip", "--no-progress"]
+         "--workers", "0", "--no-progress", *flags]
     )  # fmt: skip
     assert rc == 0
     model, classes = model_from_checkpoint(load_checkpoint(tmp_path / "r" / "last.pt"))
-    assert model.config.input_norm == "clip"
     record = rdata.open_dataset(dataset_root).split("train")[0]
-    frames = rdata.decode_all_frames(record.path, crop_px=model.config.crop_px) // 4
+    return model, classes, rdata.decode_all_frames(record.path, crop_px=model.config.crop_px)
+
+
+def test_a_clip_normalised_model_scores_a_water_cast_alike(dataset_root, tmp_path):
+    """Trained with --input-norm clip, the checkpoint says so and the 10-crop protocol uses it:
+    a per-channel gain and offset of the whole clip leaves the probabilities as they were."""
+    model, classes, frames = _cli_trained_tiny(dataset_root, tmp_path, "--input-norm", "clip")
+    assert model.config.input_norm == "clip"
+    frames = frames // 4
     cast = water_cast(frames)
     plain, _, _ = reval.predict_frames(model, torch.from_numpy(frames), classes=classes)
     tinted, _, _ = reval.predict_frames(model, torch.from_numpy(cast), classes=classes)
@@ -117,16 +124,11 @@ def test_a_clip_normalised_model_scores_a_water_cast_alike(dataset_root, tmp_pat
 def test_a_whole_clip_model_scores_one_input_spread_over_the_clip(dataset_root, tmp_path):
     """Trained with --temporal-sampling whole, the checkpoint says so and the test protocol
     scores one input of the middle frames of equal segments, not consecutive windows."""
-    rc = main(
-        ["train", "--data", str(dataset_root), "--out", str(tmp_path / "r"),
-         "--model", "rrcommnet-tiny", "--epochs", "1", "--batch", "3", "--val", "none",
-         "--workers", "0", "--temporal-sampling", "whole", "--no-progress"]
-    )  # fmt: skip
-    assert rc == 0
-    model, classes = model_from_checkpoint(load_checkpoint(tmp_path / "r" / "last.pt"))
+    model, classes, frames = _cli_trained_tiny(
+        dataset_root, tmp_path, "--temporal-sampling", "whole"
+    )
     assert model.config.temporal_sampling == "whole"
-    record = rdata.open_dataset(dataset_root).split("train")[0]
-    frames = torch.from_numpy(rdata.decode_all_frames(record.path, crop_px=model.config.crop_px))
+    frames = torch.from_numpy(frames)
     assert len(frames) == 30  # the 8 input frames are 1, 5, 9, ..., 28: frame 0 is not one
     changed = frames.clone()
     changed[0] = 255 - changed[0]
