@@ -280,7 +280,11 @@ def training_indices(
         return training_window(clip_frames, num_frames=num_frames, frame_step=frame_step, rng=rng)
     if sampling == "whole":
         return whole_clip_frames(clip_frames, num_frames=num_frames, rng=rng)
-    raise ValueError(f"unknown temporal_sampling {sampling!r}; choose one of {TEMPORAL_SAMPLINGS}")
+    raise _unknown_sampling(sampling)
+
+
+def _unknown_sampling(sampling: str) -> ValueError:
+    return ValueError(f"unknown temporal_sampling {sampling!r}; choose one of {TEMPORAL_SAMPLINGS}")
 
 
 def test_chunks(
@@ -295,9 +299,7 @@ def test_chunks(
     if sampling == "whole":
         return [whole_clip_frames(clip_frames, num_frames=num_frames)]
     if sampling != "window":
-        raise ValueError(
-            f"unknown temporal_sampling {sampling!r}; choose one of {TEMPORAL_SAMPLINGS}"
-        )
+        raise _unknown_sampling(sampling)
     span = num_frames * frame_step
     if clip_frames <= span:
         return [np.arange(0, span, frame_step) % clip_frames]
