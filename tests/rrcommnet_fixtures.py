@@ -25,9 +25,7 @@ _CACHE_NAME = "rrcommnet_tiny_dataset"
 def water_cast(frames: np.ndarray) -> np.ndarray:
     """The same scene in a dimmer, browner water: per-channel gain and offset, exact in uint8
     for pixels up to 83."""
-    return (frames.astype(np.int32) * np.array([2, 1, 3]) + np.array([10, 40, 5])).astype(
-        np.uint8
-    )
+    return (frames.astype(np.int32) * np.array([2, 1, 3]) + np.array([10, 40, 5])).astype(np.uint8)
 
 
 @pytest.fixture(autouse=True)

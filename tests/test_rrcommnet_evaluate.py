@@ -243,6 +243,33 @@ def test_cli_evaluate_refuses_other_classes(checkpoint, dataset_root, tmp_path, 
     assert "classInd.txt" in err and "other.pt" in err and "differ" in err
 
 
+def test_select_conditions_keeps_the_named_waters_in_order(dataset_root):
+    records = rdata.open_dataset(dataset_root).split("train")
+    waters = ["lake", "pool", "lake", "reef", "pool", "lake"]
+    records = [dataclasses.replace(r, condition=w) for r, w in zip(records, waters, strict=True)]
+    kept = rdata.select_conditions(records, ["pool", "lake"], source="m.jsonl")
+    assert kept == [r for r in records if r.condition != "reef"]
+    with pytest.raises(rdata.DatasetError, match=r"m\.jsonl.*sea.*lake, pool, reef"):
+        rdata.select_conditions(records, ["lake", "sea"], source="m.jsonl")
+    with pytest.raises(rdata.DatasetError, match="no condition ids"):
+        rdata.select_conditions(records, [], source="m.jsonl")
+
+
+def test_cli_evaluate_scores_only_the_named_waters(checkpoint, dataset_root, tmp_path, capsys):
+    def evaluate(conditions: str) -> int:
+        args = ["evaluate", "--checkpoint", str(checkpoint), "--data", str(dataset_root)]
+        args += ["--split", "train", "--conditions", conditions, "--out", str(tmp_path / "r")]
+        return main(args + ["--no-progress"])
+
+    water = rdata.open_dataset(dataset_root).split("train")[0].condition
+    assert evaluate(f"{water}, ") == 0, capsys.readouterr().err
+    metrics = json.loads((tmp_path / "r" / checkpoint.parent.name / "metrics.json").read_text())
+    assert metrics["conditions"] == [water] and len(metrics["clips"]) == 6
+    assert evaluate(f"{water},ocean_nowhere") == 2
+    err = capsys.readouterr().err
+    assert "ocean_nowhere" in err and "metadata.jsonl" in err and water in err
+
+
 def test_cli_predict_and_its_errors(checkpoint, dataset_root, tmp_path, capsys):
     clip = next((dataset_root / "train").glob("*_ASCEND/*.mp4"))
     assert main(["predict", str(clip), "--checkpoint", str(checkpoint)]) == 0

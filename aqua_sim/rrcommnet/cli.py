@@ -152,6 +152,12 @@ def register(subparsers) -> None:
     )
     p.add_argument("--data", required=True, help="dataset folder")
     p.add_argument("--split", default="test", choices=("train", "test"))
+    p.add_argument(
+        "--conditions",
+        metavar="IDS",
+        help="comma-separated condition ids: score only the split's clips in these waters "
+        "(default: all), e.g. the default dataset's five test waters in a larger dataset",
+    )
     p.add_argument("--out", help="report folder (default: <first run folder>/eval_<split>)")
     p.add_argument("--fp32", action="store_true", help="CPU: float32 instead of bfloat16 autocast")
     p.add_argument("--device", default="auto")
@@ -258,6 +264,12 @@ def _evaluate(args: argparse.Namespace) -> int:
         runtime.set_threads(args.threads)
         dataset = rdata.open_dataset(args.data)
         records = dataset.split(args.split)
+        if args.conditions:
+            records = rdata.select_conditions(
+                records,
+                [c.strip() for c in args.conditions.split(",") if c.strip()],
+                source=str(dataset.root / args.split / "metadata.jsonl"),
+            )
         device = runtime.pick_device(args.device)
         amp = runtime.autocast_dtype(device, cpu_bf16=not args.fp32)
         out = Path(args.out) if args.out else Path(args.checkpoint[0]).parent / f"eval_{args.split}"
@@ -282,6 +294,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             )
             summary = reval.summarize(predictions, classes)
             summary["checkpoint"], summary["split"] = str(path), args.split
+            summary["conditions"] = sorted({r.condition for r in records})
             reval.write_report(summary, out / name, name=name)
             results[name] = summary
             o = summary["overall"]

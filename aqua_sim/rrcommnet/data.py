@@ -107,6 +107,27 @@ def open_dataset(root: str | Path) -> GestureDataset:
     return GestureDataset(root=root, classes=classes, info=info)
 
 
+def select_conditions(
+    records: Sequence[ClipRecord], conditions: Sequence[str], *, source: str
+) -> list[ClipRecord]:
+    """The records rendered in ``conditions`` (water ids), in their order in ``records``.
+
+    An id that no record has is refused with the ids there are, so a typo cannot silently
+    shrink a test set; ``source`` names the split's metadata file in that message.
+    """
+    present = sorted({r.condition for r in records})
+    if not conditions:
+        raise DatasetError(f"no condition ids given; {source} has: {', '.join(present)}")
+    unknown = [c for c in conditions if c not in present]
+    if unknown:
+        raise DatasetError(
+            f"no clip of {source} is in condition(s) {', '.join(unknown)}; "
+            f"its conditions are: {', '.join(present)}"
+        )
+    wanted = set(conditions)
+    return [r for r in records if r.condition in wanted]
+
+
 def read_class_index(path: Path) -> tuple[str, ...]:
     """``classInd.txt``: lines "1 NAME" ... numbered from 1 without gaps."""
     if not path.is_file():
