@@ -304,6 +304,9 @@ def _run(out_dir, todo, report, all_gestures, conditions, seed, settings, worker
         for result in results:
             job = by_id[result.key]
             if result.ok:
+                if result.retried_after:
+                    bar.write(f"made {job.clip_id} on a second try: {result.retried_after} on the "
+                              "first", file=sys.stderr)
                 files.append_record(out_dir / job.split / files.METADATA, result.value["record"])
                 report.made += 1
                 report.frames += result.value["frames"]

@@ -2,11 +2,13 @@
 
 Each worker is a ``spawn``-started process (a process forked from a parent holding a GL
 context hangs) talking to the parent over its own pipe, so the parent always knows which task
-a worker holds: a worker that dies (a segfault in a GL driver, the OOM killer) fails exactly
-that task, and a fresh worker takes its place. Tasks carry a *group* (the condition): a free
-worker gets another task of the group it is already set up for, else a group nobody is
-working on, so each worker builds as few renderers as possible. Which worker renders a clip
-never changes the clip; this only saves set-up time.
+a worker holds: when a worker dies (a segfault in a GL driver, the OOM killer) a fresh worker
+takes its place and runs that task once more (such crashes can be transient: one clip of 1,500
+died by signal 11 once and rendered on the rerun); a task whose worker dies again fails,
+alone. Tasks carry a *group* (the condition): a free worker gets another task of the group it
+is already set up for, else a group nobody is working on, so each worker builds as few
+renderers as possible. Which worker renders a clip never changes the clip; this only saves
+set-up time.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ class TaskResult:
     value: object = None  # the handler's return value when ok
     error: str = ""  # one line: exception type and message
     detail: str = ""  # traceback, or how the worker died
+    retried_after: str = ""  # how an earlier worker died running this task, if one did
 
 
 def _worker_loop(conn: Connection, handler_factory: Callable, env: dict[str, str]) -> None:
@@ -114,6 +117,10 @@ class _Queue:
         group = max(self.groups, key=lambda g: len(self.groups[g]))  # help the largest
         return self._pop(group)
 
+    def push_front(self, task: Task) -> None:
+        """Put ``task`` back to be the next one of its group."""
+        self.groups.setdefault(task.group, deque()).appendleft(task)
+
     def _pop(self, group: str) -> Task:
         task = self.groups[group].popleft()
         if not self.groups[group]:
@@ -133,6 +140,7 @@ def run_tasks(
     workers: int,
     env: dict[str, str] | None = None,
     should_stop: Callable[[], bool] = lambda: False,
+    retries_after_death: int = 1,
 ) -> Iterator[TaskResult]:
     """Run ``handler_factory()(task.payload)`` for every task in spawned workers.
 
@@ -140,14 +148,19 @@ def run_tasks(
     must be picklable (a module-level class or function); the handler it makes lives for the
     worker's lifetime and may keep state (a renderer) between tasks. When ``should_stop()``
     turns true, tasks not yet started are dropped (not yielded) and the run winds down.
-    Leaving the generator early (an exception, Ctrl-C) stops every worker at once.
+    A task whose worker process dies is run again, first in line, by a fresh worker, up to
+    ``retries_after_death`` times; only then is it yielded as failed. Leaving the generator
+    early (an exception, Ctrl-C) stops every worker at once.
     """
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
+    if retries_after_death < 0:
+        raise ValueError(f"retries_after_death must be >= 0, got {retries_after_death}")
     ctx = multiprocessing.get_context("spawn")
     queue = _Queue(tasks)
     env = dict(env or {})
     pool = [_Worker(ctx, handler_factory, env) for _ in range(min(workers, len(tasks)))]
+    deaths: dict[str, list[str]] = {}  # task key -> how its workers died
     clean_exit = False
     try:
         while True:
@@ -174,17 +187,32 @@ def run_tasks(
                     result = worker.conn.recv() if worker.conn.poll() else None
                 except (EOFError, OSError):
                     result = None
+                task = worker.task
                 if result is None:  # the process is gone without answering
                     worker.process.join(_JOIN_TIMEOUT_S)
                     code = worker.process.exitcode
                     how = f"signal {-code}" if code and code < 0 else f"exit code {code}"
-                    result = TaskResult(worker.task.key, False,
-                                        error=f"worker process died ({how})",
-                                        detail=f"pid {worker.process.pid} died running the task")
+                    deaths.setdefault(task.key, []).append(how)
+                    pid = worker.process.pid
                     worker.stop(now=True)
+                    if len(deaths[task.key]) <= retries_after_death and not should_stop():
+                        queue.push_front(task)
+                        pool[i] = _Worker(ctx, handler_factory, env)
+                        pool[i].group = task.group  # so it takes this task next
+                        continue
+                    tries = len(deaths[task.key])
+                    result = TaskResult(
+                        task.key, False,
+                        error=f"worker process died ({how})"
+                        + (f" on each of {tries} tries" if tries > 1 else ""),
+                        detail=f"pid {pid} died running the task; "
+                        f"its workers died by: {', '.join(deaths[task.key])}")
                     pool[i] = _Worker(ctx, handler_factory, env) if queue else _Dead()
                 else:
                     worker.task = None
+                    if task.key in deaths:
+                        result = dataclasses.replace(
+                            result, retried_after=f"worker process died ({deaths[task.key][-1]})")
                 yield result
         clean_exit = True
     finally:

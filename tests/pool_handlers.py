@@ -1,10 +1,12 @@
 """Handlers for the worker-pool tests; importable by spawned workers (tests/ is on sys.path)."""
 
 import os
+import signal
 
 
 class Echo:
-    """Doubles numbers; raises on "boom"; kills its own process on "die"; remembers its group."""
+    """Doubles numbers; raises on "boom"; kills its own process on "die" (every time) and on
+    ["crash-once", marker path] (by SIGSEGV, the first time only); remembers its group."""
 
     def __init__(self):
         self.seen = []
@@ -16,6 +18,11 @@ class Echo:
             raise ValueError("boom requested")
         if value == "die":
             os._exit(3)
+        if isinstance(value, list) and value[0] == "crash-once":  # SIGSEGV unless marked
+            if not os.path.exists(value[1]):
+                open(value[1], "w").close()
+                os.kill(os.getpid(), signal.SIGSEGV)
+            return "survived"
         if value == "env":
             return os.environ.get("AQUA_SIM_TEST_ENV")
         return {"pid": os.getpid(), "value": value * 2, "groups_seen": list(self.seen)}

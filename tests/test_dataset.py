@@ -187,13 +187,26 @@ def test_pool_runs_every_task_and_reports_failures_and_deaths():
     assert not results["t2"].ok and results["t2"].error == "ValueError: boom requested"
     assert "Traceback" in results["t2"].detail
     assert not results["t4"].ok and "died" in results["t4"].error and "exit code 3" in \
-        results["t4"].error
+        results["t4"].error and "2 tries" in results["t4"].error  # retried once, died again
     # Workers stay with a group: a worker's history is contiguous runs of groups.
     for r in results.values():
         if r.ok:
             seen = r.value["groups_seen"]
             runs = [g for i, g in enumerate(seen) if i == 0 or seen[i - 1] != g]
             assert len(runs) == len(set(runs))
+
+
+def test_pool_retries_a_task_whose_worker_crashed_once(tmp_path):
+    tasks = [Task("t0", "a", ("a", 1)), Task("t1", "a", ("a", ["crash-once", str(tmp_path / "m")])),
+             Task("t2", "a", ("a", 2)), Task("t3", "b", ("b", 3))]
+    results = {r.key: r for r in run_tasks(tasks, handler_factory=_handler(), workers=1)}
+    assert all(r.ok for r in results.values()) and results["t1"].value == "survived"
+    assert results["t1"].retried_after == "worker process died (signal 11)"
+    assert [results[k].retried_after for k in ("t0", "t2", "t3")] == ["", "", ""]
+    (tmp_path / "m").unlink()
+    once = list(run_tasks(tasks[1:2], handler_factory=_handler(), workers=1,
+                          retries_after_death=0))
+    assert not once[0].ok and once[0].error == "worker process died (signal 11)"
 
 
 def test_pool_passes_the_environment_to_workers():
