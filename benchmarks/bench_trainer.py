@@ -4,7 +4,9 @@ Prints, as medians over ``--repeats`` timed runs after one warm-up run:
 
 * the time of one training step (forward, backward, AdamW) of a batch of ``--batch`` clips,
   for RRCommNet (64 x 112 x 112), RRCommNet-Skip (32 x 112 x 112) and the CPU variant
-  (``rrcommnet-cpu``, 32 x 64 x 64), in float32 and in bfloat16 autocast + channels-last;
+  (``rrcommnet-cpu``, 32 x 64 x 64), in float32 (default layout and channels-last 3D) and in
+  bfloat16 autocast + channels-last (only where the CPU has oneDNN's bfloat16 kernels: without
+  them it is over 100x slower, and the trainer runs float32);
 * the time of the paper's test input, one window in 10 crops (a ``[10, T, 3, s, s]`` batch),
   for the same models and precisions;
 * the effect of glibc's allocator settings on the full model's training step (off, set at run
@@ -36,6 +38,13 @@ import time
 
 _MALLOC_ENV = {"MALLOC_MMAP_MAX_": "0", "MALLOC_TRIM_THRESHOLD_": "68719476736"}
 MODELS = ("rrcommnet", "rrcommnet-skip", "rrcommnet-cpu")
+# float32, float32 + channels-last 3D, bfloat16 autocast + channels-last 3D
+PRECISIONS = ("fp32", "fp32-cl", "bf16")
+
+
+def _cells(row: dict) -> str:
+    """Seconds per precision as table cells, "n/a" for one not measured on this CPU."""
+    return " | ".join(f"{row[p]:.2f}" if p in row else "n/a" for p in PRECISIONS)
 
 
 def load_average() -> str:
@@ -60,11 +69,10 @@ def _child_model(args) -> dict:
     runtime.set_threads(args.threads)
     torch.manual_seed(0)
     config = get_config(args.model, num_classes=15)
-    bf16 = args.precision == "bf16"
     model = runtime.prepare_model(
-        build_rrcommnet(config=config), torch.device("cpu"), channels_last=bf16
+        build_rrcommnet(config=config), torch.device("cpu"), channels_last=args.precision != "fp32"
     )
-    dtype = torch.bfloat16 if bf16 else None
+    dtype = torch.bfloat16 if args.precision == "bf16" else None
     shape = (config.num_frames, 3, config.crop_px, config.crop_px)
     times = []
     if args.task == "train":
@@ -176,7 +184,7 @@ def main() -> int:
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--task", choices=("train", "infer", "data"), help=argparse.SUPPRESS)
     parser.add_argument("--model", default="rrcommnet-cpu", help=argparse.SUPPRESS)
-    parser.add_argument("--precision", default="bf16", help=argparse.SUPPRESS)
+    parser.add_argument("--precision", default="bf16", choices=PRECISIONS, help=argparse.SUPPRESS)
     parser.add_argument("--malloc", default="mallopt", help=argparse.SUPPRESS)
     parser.add_argument("--workers", type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument("--clips", type=int, default=6, help=argparse.SUPPRESS)
@@ -197,15 +205,24 @@ def main() -> int:
         f"{os.cpu_count()} cores, CPU capability {torch.backends.cpu.get_cpu_capability()}"
     )
     print(f"load average at start: {load_average()}")
+    from aqua_sim.rrcommnet import runtime
+
+    precisions = PRECISIONS if runtime.cpu_has_bf16_kernels() else PRECISIONS[:2]
+    trainer = precisions[-1]  # what the trainer runs here by default
+    if trainer != "bf16":
+        print("no oneDNN bfloat16 kernels on this CPU: bf16 not measured, the trainer runs fp32")
     common = ["--repeats", str(repeats), "--threads", str(args.threads)]
     models = ("rrcommnet-cpu",) if args.quick else MODELS
 
     print(f"\n## Training step, batch {args.batch} (median of {repeats}, seconds)")
-    print("| model | params | float32 | bf16 + channels-last | speed-up | s per clip (bf16) |")
-    print("|---|---:|---:|---:|---:|---:|")
+    print(
+        "| model | params | float32 | float32 + channels-last | bf16 + channels-last | "
+        "trainer's vs float32 | s per clip (trainer's) |"
+    )
+    print("|---|---:|---:|---:|---:|---:|---:|")
     for model in models:
         row = {}
-        for precision in ("fp32", "bf16"):
+        for precision in precisions:
             r = run_child(
                 [
                     "--task",
@@ -221,32 +238,35 @@ def main() -> int:
             )
             row[precision], params = statistics.median(r["times_s"]), r["params"]
         print(
-            f"| {model} | {params / 1e6:.2f} M | {row['fp32']:.2f} | {row['bf16']:.2f} | "
-            f"{row['fp32'] / row['bf16']:.2f}x | {row['bf16'] / args.batch:.3f} |",
+            f"| {model} | {params / 1e6:.2f} M | {_cells(row)} | "
+            f"{row['fp32'] / row[trainer]:.2f}x | {row[trainer] / args.batch:.3f} |",
             flush=True,
         )
     print(f"(load average now {load_average()})")
 
     print(f"\n## One window in 10 crops, inference (median of {repeats}, seconds)")
-    print("| model | input | float32 | bf16 + channels-last | speed-up |")
-    print("|---|---|---:|---:|---:|")
+    print(
+        "| model | input | float32 | float32 + channels-last | bf16 + channels-last | "
+        "trainer's vs float32 |"
+    )
+    print("|---|---|---:|---:|---:|---:|")
     for model in models:
         from aqua_sim.rrcommnet.model import VARIANTS
 
         c = VARIANTS[model]
         row = {}
-        for precision in ("fp32", "bf16"):
+        for precision in precisions:
             r = run_child(["--task", "infer", "--model", model, "--precision", precision, *common])
             row[precision] = statistics.median(r["times_s"])
         print(
-            f"| {model} | 10 x {c.num_frames} x {c.crop_px}^2 | {row['fp32']:.2f} | "
-            f"{row['bf16']:.2f} | {row['fp32'] / row['bf16']:.2f}x |",
+            f"| {model} | 10 x {c.num_frames} x {c.crop_px}^2 | {_cells(row)} | "
+            f"{row['fp32'] / row[trainer]:.2f}x |",
             flush=True,
         )
     print(f"(load average now {load_average()})")
 
     malloc_model = "rrcommnet-cpu" if args.quick else "rrcommnet"
-    print(f"\n## glibc allocator, {malloc_model} training step, bf16 (median of {repeats}, s)")
+    print(f"\n## glibc allocator, {malloc_model} training step, {trainer} (median of {repeats}, s)")
     print("| allocator | seconds | vs default |")
     print("|---|---:|---:|")
     base = None
@@ -263,7 +283,7 @@ def main() -> int:
                 "--model",
                 malloc_model,
                 "--precision",
-                "bf16",
+                trainer,
                 "--batch",
                 str(args.batch),
                 "--malloc",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import platform
 from pathlib import Path
 
 import pytest
@@ -13,6 +14,7 @@ from rrcommnet_fixtures import (
 )
 
 from aqua_sim.rrcommnet import data as rdata
+from aqua_sim.rrcommnet import runtime
 from aqua_sim.rrcommnet import train as rtrain
 from aqua_sim.rrcommnet.model import build_rrcommnet, get_config
 from aqua_sim.rrcommnet.train import TrainOptions, load_checkpoint, model_from_checkpoint, train
@@ -52,8 +54,9 @@ def test_tiny_variant_overfits_three_generated_messages(dataset_root, tmp_path):
     torch.manual_seed(0)
     untrained = build_rrcommnet(config=get_config("rrcommnet-tiny", num_classes=len(classes)))
     assert _train_accuracy(untrained.eval(), dataset_root) < 1.0
-    # 90 epochs of 2 batches: 180 optimizer steps (bf16 autocast and channels-last, the CPU
-    # defaults), with the full augmentation (random windows, multi-scale crops, flips).
+    # 90 epochs of 2 batches: 180 optimizer steps (the CPU defaults: channels-last, bf16
+    # autocast where the CPU has the kernels), with the full augmentation (random windows,
+    # multi-scale crops, flips).
     summary = train(_options(dataset_root, tmp_path / "run", epochs=90))
     assert summary["epochs_done"] == 90
     model, names = model_from_checkpoint(load_checkpoint(tmp_path / "run" / "last.pt"))
@@ -111,6 +114,22 @@ def test_float32_without_channels_last_trains_too(dataset_root, tmp_path):
         _options(dataset_root, tmp_path / "fp32", epochs=1, bf16=False, channels_last=False)
     )
     assert summary["history"][0]["train_loss"] > 0
+
+
+def test_cpu_autocast_only_where_the_cpu_has_bf16_kernels(monkeypatch):
+    monkeypatch.setattr(runtime, "cpu_has_bf16_kernels", lambda: True)
+    assert runtime.autocast_dtype(CPU, cpu_bf16=True) is torch.bfloat16
+    assert runtime.autocast_dtype(CPU, cpu_bf16=False) is None
+    monkeypatch.setattr(runtime, "cpu_has_bf16_kernels", lambda: False)
+    assert runtime.autocast_dtype(CPU, cpu_bf16=True) is None
+    monkeypatch.undo()
+    cpuinfo = Path("/proc/cpuinfo")
+    if platform.machine() != "x86_64" or not cpuinfo.is_file():
+        return
+    # oneDNN's bfloat16 kernels need AVX-512 BW, VL and DQ: the probe agrees with the flags.
+    lines = cpuinfo.read_text().splitlines()
+    flags = set(next(ln for ln in lines if ln.startswith("flags")).split())
+    assert runtime.cpu_has_bf16_kernels() == ({"avx512bw", "avx512vl", "avx512dq"} <= flags)
 
 
 def test_bad_runs_are_refused(dataset_root, tmp_path):

@@ -106,7 +106,8 @@ def register(subparsers) -> None:
     p.add_argument(
         "--fp32",
         action="store_true",
-        help="CPU: plain float32 instead of bfloat16 autocast (CUDA always uses AMP)",
+        help="CPU: plain float32 instead of bfloat16 autocast, which is used only where the "
+        "CPU has bfloat16 kernels (AVX-512 and newer; CUDA always uses AMP)",
     )
     p.add_argument("--no-channels-last", action="store_true", help="keep the default memory layout")
     p.add_argument("--device", default="auto", help="auto (CUDA when present), cpu, cuda, cuda:N")
@@ -159,7 +160,11 @@ def register(subparsers) -> None:
         "(default: all), e.g. the default dataset's five test waters in a larger dataset",
     )
     p.add_argument("--out", help="report folder (default: <first run folder>/eval_<split>)")
-    p.add_argument("--fp32", action="store_true", help="CPU: float32 instead of bfloat16 autocast")
+    p.add_argument(
+        "--fp32",
+        action="store_true",
+        help="CPU: float32 instead of bfloat16 autocast (used only where the CPU has the kernels)",
+    )
     p.add_argument("--device", default="auto")
     p.add_argument(
         "--workers",

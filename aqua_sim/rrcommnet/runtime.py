@@ -1,7 +1,9 @@
 """Where and how the network runs: device, mixed precision, memory layout, glibc's allocator.
 
 Measured on a 2-core AVX-512 CPU (BENCHMARKS.md): channels-last 3D plus bfloat16 autocast is
-2-3x faster than fp32; glibc returning freed activation memory to the OS with ``munmap`` and
+2-3x faster than fp32. On a CPU without oneDNN's bfloat16 kernels (AVX2 only, e.g. an AMD Zen 1
+EPYC) bfloat16 is over 100x slower than fp32, so autocast is used only where oneDNN has them;
+glibc returning freed activation memory to the OS with ``munmap`` and
 faulting it back in on the next step costs up to half the step time, which
 ``tune_glibc_malloc`` avoids. On CUDA, autocast runs bfloat16 where the GPU supports it, else
 float16 with a gradient scaler.
@@ -71,11 +73,24 @@ def pick_device(requested: str = "auto") -> torch.device:
     return device
 
 
+def cpu_has_bf16_kernels() -> bool:
+    """Whether oneDNN has bfloat16 kernels for this CPU (AVX-512 BW/VL/DQ or better on x86).
+
+    Without them every bfloat16 convolution falls back to reference code: a batch-8 training
+    step of ``rrcommnet-cpu`` took 166 s against 1.3 s in fp32 on an AVX2-only 2-core EPYC.
+    """
+    try:
+        return bool(torch.ops.mkldnn._is_mkldnn_bf16_supported())
+    except (AttributeError, RuntimeError):  # a private probe; assume the worst without it
+        return False
+
+
 def autocast_dtype(device: torch.device, *, cpu_bf16: bool) -> torch.dtype | None:
-    """The autocast dtype, or None for plain fp32: always mixed precision on CUDA."""
+    """The autocast dtype, or None for plain fp32: always mixed precision on CUDA; on a CPU
+    bfloat16 when asked for (``cpu_bf16``) and the CPU has the kernels for it."""
     if device.type == "cuda":
         return torch.bfloat16 if torch.cuda.is_bf16_supported() else torch.float16
-    return torch.bfloat16 if cpu_bf16 else None
+    return torch.bfloat16 if cpu_bf16 and cpu_has_bf16_kernels() else None
 
 
 def autocast(device: torch.device, dtype: torch.dtype | None):

@@ -84,7 +84,7 @@ class TrainOptions:
     flip: bool = True
     crop_scales: tuple[float, ...] = rdata.CROP_SCALES  # of the short side, drawn per clip
     color_jitter: float = 0.0  # per-clip tint strength (rdata.color_jitter); 0: the paper's recipe
-    bf16: bool = True  # CPU only: bfloat16 autocast (CUDA always uses mixed precision)
+    bf16: bool = True  # CPU: bfloat16 autocast where the CPU has the kernels (CUDA: always AMP)
     channels_last: bool = True
     device: str = "auto"
     workers: int = 1
@@ -336,6 +336,8 @@ def train(options: TrainOptions) -> dict:
     config = get_config(options.model, num_classes=len(dataset.classes), **options.model_overrides)
     device = runtime.pick_device(options.device)
     amp_dtype = runtime.autocast_dtype(device, cpu_bf16=options.bf16)
+    if device.type == "cpu" and options.bf16 and amp_dtype is None:
+        print("this CPU has no bfloat16 kernels (oneDNN): training in float32", file=sys.stderr)
 
     model = build_rrcommnet(config=config)
     if options.pretrained and not options.resume:
