@@ -2,11 +2,10 @@
 
 Measured on a 2-core AVX-512 CPU (BENCHMARKS.md): channels-last 3D plus bfloat16 autocast is
 2-3x faster than fp32. On a CPU without oneDNN's bfloat16 kernels (AVX2 only, e.g. an AMD Zen 1
-EPYC) bfloat16 is over 100x slower than fp32, so autocast is used only where oneDNN has them;
-glibc returning freed activation memory to the OS with ``munmap`` and
-faulting it back in on the next step costs up to half the step time, which
-``tune_glibc_malloc`` avoids. On CUDA, autocast runs bfloat16 where the GPU supports it, else
-float16 with a gradient scaler.
+EPYC) bfloat16 is over 100x slower than fp32, so autocast is used only where oneDNN has them.
+glibc returning freed activation memory to the OS with ``munmap`` and faulting it back in on
+the next step costs up to half the step time, which ``tune_glibc_malloc`` avoids. On CUDA,
+autocast runs bfloat16 where the GPU supports it, else float16 with a gradient scaler.
 """
 
 from __future__ import annotations
