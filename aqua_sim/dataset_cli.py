@@ -23,7 +23,8 @@ other commands: aqua-sim list | preview MESSAGE | validate OUT | export-frames O
 """
 
 
-def _csv(text: str) -> list[str]:
+def comma_list(text: str) -> list[str]:
+    """An argparse type: "a, b,c" -> ["a", "b", "c"]; an empty list is refused."""
     items = [t.strip() for t in text.split(",") if t.strip()]
     if not items:
         raise argparse.ArgumentTypeError("expected a comma-separated list of names")
@@ -72,7 +73,7 @@ def _int_in(lo: int, hi: int):
 def _layers(text: str) -> list[str]:
     from aqua_sim.dataset_plan import LAYERS
 
-    items = _csv(text)
+    items = comma_list(text)
     unknown = [i for i in items if i not in LAYERS]
     if unknown:
         raise argparse.ArgumentTypeError(
@@ -90,10 +91,10 @@ def _cores() -> int:
 def add_generate_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default="data", metavar="OUT",
                    help="dataset folder (default: ./data)")
-    p.add_argument("--gestures", type=_csv, action="extend", metavar="IDS",
+    p.add_argument("--gestures", type=comma_list, action="extend", metavar="IDS",
                    help="comma-separated message ids, e.g. battery_low,u_turn (default: all "
                         "messages in gestures/; see 'aqua-sim list')")
-    p.add_argument("--conditions", type=_csv, action="extend", metavar="IDS",
+    p.add_argument("--conditions", type=comma_list, action="extend", metavar="IDS",
                    help="comma-separated condition ids (default: all conditions in "
                         "environments/; see 'aqua-sim list')")
     p.add_argument("--random-conditions", type=_int_in(0, 1000), default=0, metavar="N",

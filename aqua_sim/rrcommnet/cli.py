@@ -11,6 +11,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from aqua_sim.dataset_cli import comma_list
+
 # Kept in step with model.VARIANTS, INPUT_NORMS and TEMPORAL_SAMPLINGS by tests; listed here
 # so --help needs no torch import.
 MODEL_NAMES = ("rrcommnet", "rrcommnet-skip", "rrcommnet-cpu", "rrcommnet-tiny")
@@ -155,6 +157,7 @@ def register(subparsers) -> None:
     p.add_argument("--split", default="test", choices=("train", "test"))
     p.add_argument(
         "--conditions",
+        type=comma_list,
         metavar="IDS",
         help="comma-separated condition ids: score only the split's clips in these waters "
         "(default: all), e.g. the default dataset's five test waters in a larger dataset",
@@ -271,10 +274,9 @@ def _evaluate(args: argparse.Namespace) -> int:
         records = dataset.split(args.split)
         if args.conditions:
             records = rdata.select_conditions(
-                records,
-                [c.strip() for c in args.conditions.split(",") if c.strip()],
-                source=str(dataset.root / args.split / "metadata.jsonl"),
+                records, args.conditions, source=str(dataset.root / args.split / "metadata.jsonl")
             )
+        conditions = sorted({r.condition for r in records})
         device = runtime.pick_device(args.device)
         amp = runtime.autocast_dtype(device, cpu_bf16=not args.fp32)
         out = Path(args.out) if args.out else Path(args.checkpoint[0]).parent / f"eval_{args.split}"
@@ -299,7 +301,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             )
             summary = reval.summarize(predictions, classes)
             summary["checkpoint"], summary["split"] = str(path), args.split
-            summary["conditions"] = sorted({r.condition for r in records})
+            summary["conditions"] = conditions
             reval.write_report(summary, out / name, name=name)
             results[name] = summary
             o = summary["overall"]
