@@ -20,7 +20,8 @@ default, renders a small one (3 messages x 2 conditions at 320 x 256, full-lengt
 the real generator into a temporary folder.
 
 Run: ``.venv/bin/python benchmarks/bench_trainer.py`` (about 15 minutes on 2 cores), or
-``--quick`` (about 2 minutes: the CPU variant only, 2 repeats, data loading on 6 clips).
+``--quick`` (about 2 minutes: the CPU variant only, 2 repeats, data loading on 6 clips);
+``--frames N`` measures every model at N frames per input (``aqua-sim train --frames``).
 Figures go to BENCHMARKS.md ("RRCommNet trainer"), with the load average.
 """
 
@@ -40,6 +41,15 @@ _MALLOC_ENV = {"MALLOC_MMAP_MAX_": "0", "MALLOC_TRIM_THRESHOLD_": "68719476736"}
 MODELS = ("rrcommnet", "rrcommnet-skip", "rrcommnet-cpu")
 # float32, float32 + channels-last 3D, bfloat16 autocast + channels-last 3D
 PRECISIONS = ("fp32", "fp32-cl", "bf16")
+
+
+def model_config(args, model: str, **overrides):
+    """The variant's config for 15 messages, at ``--frames`` frames per input when given."""
+    from aqua_sim.rrcommnet.model import get_config
+
+    if args.frames:
+        overrides["num_frames"] = args.frames
+    return get_config(model, num_classes=15, **overrides)
 
 
 def _cells(row: dict) -> str:
@@ -62,13 +72,13 @@ def _child_model(args) -> dict:
     import torch.nn.functional as F
 
     from aqua_sim.rrcommnet import runtime
-    from aqua_sim.rrcommnet.model import build_rrcommnet, get_config
+    from aqua_sim.rrcommnet.model import build_rrcommnet
 
     if args.malloc == "mallopt":
         runtime.tune_glibc_malloc()
     runtime.set_threads(args.threads)
     torch.manual_seed(0)
-    config = get_config(args.model, num_classes=15)
+    config = model_config(args, args.model)
     model = runtime.prepare_model(
         build_rrcommnet(config=config), torch.device("cpu"), channels_last=args.precision != "fp32"
     )
@@ -104,13 +114,12 @@ def _child_data(args) -> dict:
     from torch.utils.data import DataLoader
 
     from aqua_sim.rrcommnet import data as rdata
-    from aqua_sim.rrcommnet.model import get_config
 
     dataset = rdata.open_dataset(args.data)
     records = dataset.split("train")
     records = records[:: max(1, len(records) // args.clips)][: args.clips]  # spread over messages
     overrides = {"temporal_sampling": args.sampling} if args.sampling else {}
-    config = get_config(args.model, num_classes=len(dataset.classes), **overrides)
+    config = model_config(args, args.model, **overrides)
     clips = rdata.TrainClips(
         records,
         dataset.classes,
@@ -181,6 +190,9 @@ def main() -> int:
     parser.add_argument("--batch", type=int, default=8, help="training batch (default 8)")
     parser.add_argument("--threads", type=int, default=0, help="torch threads (0: one per core)")
     parser.add_argument("--data", help="a generated dataset for the loading figures")
+    parser.add_argument(
+        "--frames", type=int, help="frames per input for every model (default: each variant's)"
+    )
     parser.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--task", choices=("train", "infer", "data"), help=argparse.SUPPRESS)
     parser.add_argument("--model", default="rrcommnet-cpu", help=argparse.SUPPRESS)
@@ -212,6 +224,9 @@ def main() -> int:
     if trainer != "bf16":
         print("no oneDNN bfloat16 kernels on this CPU: bf16 not measured, the trainer runs fp32")
     common = ["--repeats", str(repeats), "--threads", str(args.threads)]
+    if args.frames:
+        common += ["--frames", str(args.frames)]
+        print(f"every model at {args.frames} frames per input (--frames)")
     models = ("rrcommnet-cpu",) if args.quick else MODELS
 
     print(f"\n## Training step, batch {args.batch} (median of {repeats}, seconds)")
@@ -251,9 +266,7 @@ def main() -> int:
     )
     print("|---|---|---:|---:|---:|---:|")
     for model in models:
-        from aqua_sim.rrcommnet.model import VARIANTS
-
-        c = VARIANTS[model]
+        c = model_config(args, model)
         row = {}
         for precision in precisions:
             r = run_child(["--task", "infer", "--model", model, "--precision", precision, *common])
@@ -321,9 +334,7 @@ def main() -> int:
                 ]
             )
             row[workers], frames = statistics.median(r["clips_per_s"]), r["mean_clip_frames"]
-        from aqua_sim.rrcommnet.model import VARIANTS
-
-        c = VARIANTS[model]
+        c = model_config(args, model)
         print(
             f"| {model} ({c.num_frames} x {c.crop_px}^2) | {row[0]:.1f} | {row[1]:.1f} | "
             f"{row[2]:.1f} | {frames:.0f} frames |",

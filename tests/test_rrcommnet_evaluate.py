@@ -141,6 +141,24 @@ def test_a_whole_clip_model_scores_one_input_spread_over_the_clip(dataset_root, 
     assert not torch.allclose(reval.predict_frames(model, changed, classes=classes)[0], window)
 
 
+def test_frames_sets_the_inputs_length_and_the_test_protocol_follows(dataset_root, tmp_path):
+    """--frames N trains on N-frame inputs, the checkpoint keeps N, and the test protocol reads
+    the middle frames of N equal segments: of 30 frames in 4 segments, frames 3, 11, 18, 26."""
+    model, classes, frames = _cli_trained_tiny(
+        dataset_root, tmp_path, "--temporal-sampling", "whole", "--frames", "4"
+    )
+    assert model.config.num_frames == 4
+    frames = torch.from_numpy(frames)
+    whole, _, inputs = reval.predict_frames(model, frames, classes=classes)
+    assert inputs == 1
+    unread = frames.clone()
+    unread[[0, 5, 29]] = 255 - unread[[0, 5, 29]]
+    torch.testing.assert_close(reval.predict_frames(model, unread, classes=classes)[0], whole)
+    read = frames.clone()
+    read[11] = 255 - read[11]
+    assert not torch.allclose(reval.predict_frames(model, read, classes=classes)[0], whole)
+
+
 def test_summary_metrics_by_hand():
     classes = ["A", "B", "C", "D"]
     p = [

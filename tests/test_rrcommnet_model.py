@@ -153,6 +153,10 @@ def test_config_round_trip_and_validation():
         get_config("rrcommnet-cpu", num_classes=15, temporal_sampling="all")
     old = {k: v for k, v in config.to_dict().items() if k != "temporal_sampling"}
     assert RRCommNetConfig.from_dict(old).temporal_sampling == "window"
+    with pytest.raises(ValueError, match="num_frames must be at least 1, got 0"):
+        get_config("rrcommnet-cpu", num_classes=15, num_frames=0)
+    with pytest.raises(ValueError, match="crop_px must be at least 16, got 8"):
+        get_config("rrcommnet-cpu", num_classes=15, crop_px=8)
 
 
 def test_cli_lists_the_variants():

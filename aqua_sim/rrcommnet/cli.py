@@ -104,6 +104,14 @@ def register(subparsers) -> None:
         "equal segment; one input per clip at test); default: the variant's (whole for "
         "rrcommnet-cpu, window for the others)",
     )
+    p.add_argument(
+        "--frames",
+        type=int,
+        metavar="N",
+        help="frames per input; default: the variant's (64 for rrcommnet, 32 for "
+        "rrcommnet-skip and rrcommnet-cpu); with whole-clip sampling, one per each of N equal "
+        "segments of the clip. Step time grows about linearly with N",
+    )
     p.add_argument("--no-flip", action="store_true", help="no horizontal flips in training")
     p.add_argument(
         "--fp32",
@@ -241,6 +249,7 @@ def _train(args: argparse.Namespace) -> int:
             for name, value in (
                 ("input_norm", args.input_norm),
                 ("temporal_sampling", args.temporal_sampling),
+                ("num_frames", args.frames),
             )
             if value is not None
         },

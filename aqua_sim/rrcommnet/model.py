@@ -81,8 +81,9 @@ class RRCommNetConfig:
             raise ValueError(f"num_classes must be at least 2, got {self.num_classes}")
         if not 0.0 <= self.mask_prob < 1.0 or not 0.0 <= self.dropout < 1.0:
             raise ValueError("mask_prob and dropout must lie in [0, 1)")
-        if self.num_frames < 1 or self.frame_step < 1 or self.crop_px < 16:
-            raise ValueError("num_frames and frame_step must be positive and crop_px at least 16")
+        for name, least in (("num_frames", 1), ("frame_step", 1), ("crop_px", 16)):
+            if getattr(self, name) < least:
+                raise ValueError(f"{name} must be at least {least}, got {getattr(self, name)}")
         if self.input_norm not in INPUT_NORMS:
             raise ValueError(f"unknown input_norm {self.input_norm!r}; choose one of {INPUT_NORMS}")
         if self.temporal_sampling not in TEMPORAL_SAMPLINGS:
