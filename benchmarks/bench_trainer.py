@@ -120,16 +120,7 @@ def _child_data(args) -> dict:
     records = records[:: max(1, len(records) // args.clips)][: args.clips]  # spread over messages
     overrides = {"temporal_sampling": args.sampling} if args.sampling else {}
     config = model_config(args, args.model, **overrides)
-    clips = rdata.TrainClips(
-        records,
-        dataset.classes,
-        num_frames=config.num_frames,
-        frame_step=config.frame_step,
-        crop_px=config.crop_px,
-        seed=0,
-        input_norm=config.input_norm,
-        temporal_sampling=config.temporal_sampling,
-    )
+    clips = rdata.TrainClips.for_model(records, dataset.classes, config, seed=0)
     rates = []
     for epoch in range(args.repeats + 1):
         sampler = rdata.EpochSampler(len(records), seed=0)

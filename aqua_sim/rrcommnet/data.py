@@ -579,6 +579,23 @@ class TrainClips(Dataset):
             crop_px=crop_px, scales=crop_scales, color_jitter=color_jitter, input_norm=input_norm
         )
 
+    @classmethod
+    def for_model(
+        cls, records: Sequence[ClipRecord], classes: Sequence[str], config, **augmentation
+    ) -> TrainClips:
+        """Samples shaped as a model config (``RRCommNetConfig``) says: its frames, sampling,
+        crop size and input normalisation; ``augmentation`` holds the other arguments."""
+        return cls(
+            records,
+            classes,
+            num_frames=config.num_frames,
+            frame_step=config.frame_step,
+            crop_px=config.crop_px,
+            input_norm=config.input_norm,
+            temporal_sampling=config.temporal_sampling,
+            **augmentation,
+        )
+
     def __len__(self) -> int:
         return len(self.records)
 

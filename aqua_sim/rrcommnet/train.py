@@ -354,19 +354,15 @@ def train(options: TrainOptions) -> dict:
 
     sampler = rdata.EpochSampler(len(train_records), seed=options.seed)
     cache = rdata.FrameCache(crop_px=config.crop_px) if options.cache_frames else None
-    train_set = rdata.TrainClips(
+    train_set = rdata.TrainClips.for_model(
         train_records,
         dataset.classes,
-        num_frames=config.num_frames,
-        frame_step=config.frame_step,
-        crop_px=config.crop_px,
+        config,
         seed=options.seed,
         flip=options.flip,
         cache=cache,
         crop_scales=options.crop_scales,
         color_jitter=options.color_jitter,
-        input_norm=config.input_norm,
-        temporal_sampling=config.temporal_sampling,
     )
     loader = DataLoader(
         train_set,
