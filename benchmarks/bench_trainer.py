@@ -47,7 +47,7 @@ def model_config(args, model: str, **overrides):
     """The variant's config for 15 messages, at ``--frames`` frames per input when given."""
     from aqua_sim.rrcommnet.model import get_config
 
-    if args.frames:
+    if args.frames is not None:
         overrides["num_frames"] = args.frames
     return get_config(model, num_classes=15, **overrides)
 
@@ -215,7 +215,7 @@ def main() -> int:
     if trainer != "bf16":
         print("no oneDNN bfloat16 kernels on this CPU: bf16 not measured, the trainer runs fp32")
     common = ["--repeats", str(repeats), "--threads", str(args.threads)]
-    if args.frames:
+    if args.frames is not None:
         common += ["--frames", str(args.frames)]
         print(f"every model at {args.frames} frames per input (--frames)")
     models = ("rrcommnet-cpu",) if args.quick else MODELS
