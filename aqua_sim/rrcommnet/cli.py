@@ -13,12 +13,33 @@ from pathlib import Path
 
 from aqua_sim.dataset_cli import comma_list
 
+# Each variant's input defaults: (frames per input, input normalisation, temporal sampling).
 # Kept in step with model.VARIANTS, INPUT_NORMS and TEMPORAL_SAMPLINGS by tests; listed here
 # so --help needs no torch import.
-MODEL_NAMES = ("rrcommnet", "rrcommnet-skip", "rrcommnet-cpu", "rrcommnet-tiny")
+VARIANT_INPUTS = {
+    "rrcommnet": (64, "dataset", "window"),
+    "rrcommnet-skip": (32, "dataset", "window"),
+    "rrcommnet-cpu": (32, "clip", "whole"),
+    "rrcommnet-tiny": (8, "dataset", "window"),
+}
+MODEL_NAMES = tuple(VARIANT_INPUTS)
 INPUT_NORMS = ("dataset", "clip")
 TEMPORAL_SAMPLINGS = ("window", "whole")
 _DEFAULT_MODEL = "rrcommnet-cpu"
+
+
+def variant_defaults(field: int) -> str:
+    """One input default per variant for --help, e.g. ``"64 for rrcommnet; 32 for
+    rrcommnet-skip and rrcommnet-cpu; 8 for rrcommnet-tiny"`` (``field`` indexes
+    VARIANT_INPUTS' tuples)."""
+    by_value: dict = {}
+    for name, inputs in VARIANT_INPUTS.items():
+        by_value.setdefault(inputs[field], []).append(name)
+    groups = []
+    for value, names in by_value.items():
+        listed = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+        groups.append(f"{value} for {listed}")
+    return "; ".join(groups)
 
 
 def _scales(text: str) -> tuple[float, ...]:
@@ -93,24 +114,23 @@ def register(subparsers) -> None:
         "--input-norm",
         choices=INPUT_NORMS,
         help="input normalisation: dataset (one mean pixel, the paper's) or clip (each input "
-        "standardised per colour channel); default: the variant's (clip for rrcommnet-cpu, "
-        "dataset for the others)",
+        f"standardised per colour channel); default: the variant's ({variant_defaults(1)})",
     )
     p.add_argument(
         "--temporal-sampling",
         choices=TEMPORAL_SAMPLINGS,
         help="frames of one input: window (the paper's: num_frames from one window; at test "
         "every consecutive window) or whole (num_frames spread over the whole clip, one per "
-        "equal segment; one input per clip at test); default: the variant's (whole for "
-        "rrcommnet-cpu, window for the others)",
+        "equal segment; one input per clip at test); default: the variant's "
+        f"({variant_defaults(2)})",
     )
     p.add_argument(
         "--frames",
         type=int,
         metavar="N",
-        help="frames per input; default: the variant's (64 for rrcommnet, 32 for "
-        "rrcommnet-skip and rrcommnet-cpu); with whole-clip sampling, one per each of N equal "
-        "segments of the clip. Step time grows about linearly with N",
+        help=f"frames per input; default: the variant's ({variant_defaults(0)}); with "
+        "whole-clip sampling, one per each of N equal segments of the clip. Step time grows "
+        "about linearly with N",
     )
     p.add_argument("--no-flip", action="store_true", help="no horizontal flips in training")
     p.add_argument(
