@@ -330,6 +330,17 @@ def test_chunks(
     return [s + np.arange(0, span, frame_step) for s in starts]
 
 
+def model_test_chunks(clip_frames: int, config) -> list[np.ndarray]:
+    """``test_chunks`` with the frames, step and sampling a model config (``RRCommNetConfig``)
+    says, so validation and the test protocol read the same inputs."""
+    return test_chunks(
+        clip_frames,
+        num_frames=config.num_frames,
+        frame_step=config.frame_step,
+        sampling=config.temporal_sampling,
+    )
+
+
 # ---------------------------------------------------------------------------------------------
 # Transforms: pure functions on [T, 3, H, W] float tensors.
 

@@ -58,12 +58,7 @@ def predict_frames(
     perm = torch.tensor(rdata.mirror_permutation(classes), device=device)
     model.eval()
     t0 = time.perf_counter()
-    windows = rdata.test_chunks(
-        len(frames),
-        num_frames=config.num_frames,
-        frame_step=config.frame_step,
-        sampling=config.temporal_sampling,
-    )
+    windows = rdata.model_test_chunks(len(frames), config)
     total = torch.zeros(config.num_classes, device=device)
     for indices in windows:
         batch = transform(frames[torch.from_numpy(indices)]).to(device)  # [10, T, 3, s, s]

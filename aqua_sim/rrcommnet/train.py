@@ -282,12 +282,7 @@ def validate(
     transform = rdata.CenterCropTransform(crop_px=config.crop_px, input_norm=config.input_norm)
     correct = 0
     for frames, label, _ in loader:
-        chunks = rdata.test_chunks(
-            len(frames),
-            num_frames=config.num_frames,
-            frame_step=config.frame_step,
-            sampling=config.temporal_sampling,
-        )
+        chunks = rdata.model_test_chunks(len(frames), config)
         batch = torch.stack([transform(frames[idx]) for idx in chunks]).to(device)
         with runtime.autocast(device, amp_dtype):
             scores = model(batch).float().mean(0)
