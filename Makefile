@@ -5,7 +5,8 @@ PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
 PIP := $(VENV)/bin/pip
-# CPU build of torch: taken from a local wheel when pip has one (--no-index), else from PyTorch's CPU index.
+# CPU build of torch: taken from a local wheel when pip has one (--no-index; its dependencies come
+# with the package's below, from the usual index), else from PyTorch's CPU index.
 TORCH_SPEC ?= torch>=2.2,<2.14
 TORCH_INDEX ?= https://download.pytorch.org/whl/cpu
 GL_PACKAGES := libegl1 libegl-mesa0 libopengl0 libgl1-mesa-dri libosmesa6
@@ -25,7 +26,7 @@ system-deps:
 $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install -q --upgrade pip
-	$(PIP) install -q --no-index "$(TORCH_SPEC)" 2>/dev/null || $(PIP) install -q --index-url $(TORCH_INDEX) "$(TORCH_SPEC)"
+	$(PIP) install -q --no-index --no-deps "$(TORCH_SPEC)" 2>/dev/null || $(PIP) install -q --index-url $(TORCH_INDEX) "$(TORCH_SPEC)"
 	$(PIP) install -q -e ".[test]"
 	touch $@
 
