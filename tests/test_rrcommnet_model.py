@@ -164,7 +164,7 @@ def test_cli_lists_the_variants():
     assert rcli.VARIANT_INPUTS == {
         name: (c.num_frames, c.input_norm, c.temporal_sampling) for name, c in VARIANTS.items()
     }
-    assert rcli.variant_defaults(0) == (
+    assert rcli.variant_defaults("num_frames") == (
         "64 for rrcommnet; 32 for rrcommnet-skip and rrcommnet-cpu; 8 for rrcommnet-tiny"
     )
     assert rcli.INPUT_NORMS == INPUT_NORMS

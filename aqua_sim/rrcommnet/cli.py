@@ -10,17 +10,26 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
 from aqua_sim.dataset_cli import comma_list
 
-# Each variant's input defaults: (frames per input, input normalisation, temporal sampling).
+
+class VariantInputs(NamedTuple):
+    """A variant's input defaults, as its ``RRCommNetConfig`` fields of the same names."""
+
+    num_frames: int
+    input_norm: str
+    temporal_sampling: str
+
+
 # Kept in step with model.VARIANTS, INPUT_NORMS and TEMPORAL_SAMPLINGS by tests; listed here
 # so --help needs no torch import.
 VARIANT_INPUTS = {
-    "rrcommnet": (64, "dataset", "window"),
-    "rrcommnet-skip": (32, "dataset", "window"),
-    "rrcommnet-cpu": (32, "clip", "whole"),
-    "rrcommnet-tiny": (8, "dataset", "window"),
+    "rrcommnet": VariantInputs(64, "dataset", "window"),
+    "rrcommnet-skip": VariantInputs(32, "dataset", "window"),
+    "rrcommnet-cpu": VariantInputs(32, "clip", "whole"),
+    "rrcommnet-tiny": VariantInputs(8, "dataset", "window"),
 }
 MODEL_NAMES = tuple(VARIANT_INPUTS)
 INPUT_NORMS = ("dataset", "clip")
@@ -28,13 +37,12 @@ TEMPORAL_SAMPLINGS = ("window", "whole")
 _DEFAULT_MODEL = "rrcommnet-cpu"
 
 
-def variant_defaults(field: int) -> str:
-    """One input default per variant for --help, e.g. ``"64 for rrcommnet; 32 for
-    rrcommnet-skip and rrcommnet-cpu; 8 for rrcommnet-tiny"`` (``field`` indexes
-    VARIANT_INPUTS' tuples)."""
+def variant_defaults(field: str) -> str:
+    """One ``VariantInputs`` field's default per variant for --help, e.g. ``"64 for rrcommnet;
+    32 for rrcommnet-skip and rrcommnet-cpu; 8 for rrcommnet-tiny"``."""
     by_value: dict = {}
     for name, inputs in VARIANT_INPUTS.items():
-        by_value.setdefault(inputs[field], []).append(name)
+        by_value.setdefault(getattr(inputs, field), []).append(name)
     groups = []
     for value, names in by_value.items():
         listed = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
@@ -114,7 +122,8 @@ def register(subparsers) -> None:
         "--input-norm",
         choices=INPUT_NORMS,
         help="input normalisation: dataset (one mean pixel, the paper's) or clip (each input "
-        f"standardised per colour channel); default: the variant's ({variant_defaults(1)})",
+        "standardised per colour channel); default: the variant's "
+        f"({variant_defaults('input_norm')})",
     )
     p.add_argument(
         "--temporal-sampling",
@@ -122,13 +131,13 @@ def register(subparsers) -> None:
         help="frames of one input: window (the paper's: num_frames from one window; at test "
         "every consecutive window) or whole (num_frames spread over the whole clip, one per "
         "equal segment; one input per clip at test); default: the variant's "
-        f"({variant_defaults(2)})",
+        f"({variant_defaults('temporal_sampling')})",
     )
     p.add_argument(
         "--frames",
         type=int,
         metavar="N",
-        help=f"frames per input; default: the variant's ({variant_defaults(0)}); with "
+        help=f"frames per input; default: the variant's ({variant_defaults('num_frames')}); with "
         "whole-clip sampling, one per each of N equal segments of the clip. Step time grows "
         "about linearly with N",
     )
