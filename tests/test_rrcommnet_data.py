@@ -175,6 +175,22 @@ def test_whole_clip_sampling_spans_every_clip_in_order():
         rdata.test_chunks(100, num_frames=8, frame_step=1, sampling="all")
 
 
+def test_whole_clip_phases_stagger_the_frames_of_every_segment():
+    # 320 frames in 32 segments of 10: K phases take frames (k + 0.5) * 10 / K of each segment.
+    chunks = rdata.test_chunks(320, num_frames=32, frame_step=1, sampling="whole", phases=4)
+    assert len(chunks) == 4
+    assert [c[0] for c in chunks] == [1, 3, 6, 8] and [c[1] for c in chunks] == [11, 13, 16, 18]
+    assert np.all(np.diff(np.stack(chunks), axis=0) > 0)  # distinct, in phase order
+    one = rdata.test_chunks(320, num_frames=32, frame_step=1, sampling="whole", phases=1)
+    assert np.array_equal(
+        one[0], rdata.test_chunks(320, num_frames=32, frame_step=1, sampling="whole")[0]
+    )
+    with pytest.raises(ValueError, match="phases must be a whole number >= 1"):
+        rdata.test_chunks(320, num_frames=32, frame_step=1, sampling="whole", phases=0)
+    with pytest.raises(ValueError, match="temporal_sampling 'whole'"):
+        rdata.test_chunks(320, num_frames=32, frame_step=1, sampling="window", phases=2)
+
+
 def test_multiscale_crops_use_the_four_scales():
     rng = np.random.default_rng(0)
     sizes = set()

@@ -135,6 +135,12 @@ def test_a_whole_clip_model_scores_one_input_spread_over_the_clip(dataset_root, 
     whole, _, inputs = reval.predict_frames(model, frames, classes=classes)
     assert inputs == 1
     torch.testing.assert_close(reval.predict_frames(model, changed, classes=classes)[0], whole)
+    # Two phases: frames at 1/4 and 3/4 of each 3.75-frame segment, so frame 0 is read.
+    staggered, _, inputs = reval.predict_frames(model, frames, classes=classes, phases=2)
+    assert inputs == 2
+    assert not torch.allclose(
+        reval.predict_frames(model, changed, classes=classes, phases=2)[0], staggered
+    )
     model.config = dataclasses.replace(model.config, temporal_sampling="window")
     window, _, inputs = reval.predict_frames(model, frames, classes=classes)
     assert inputs == 2  # windows of 16 frames: 0-15 and the end-aligned 14-29
@@ -211,7 +217,7 @@ def test_cli_evaluate_writes_the_report(checkpoint, dataset_root, tmp_path, caps
     name = checkpoint.parent.name
     metrics = json.loads((out / name / "metrics.json").read_text())
     clips = metrics["clips"]
-    assert len(clips) == 6
+    assert len(clips) == 6 and metrics["phases"] == 1
     # The overall figures are those of the per-clip predictions.
     correct = [c["predicted"] == c["label_id"] for c in clips]
     assert metrics["overall"]["accuracy"] == pytest.approx(np.mean(correct))
@@ -304,6 +310,10 @@ def test_cli_predict_and_its_errors(checkpoint, dataset_root, tmp_path, capsys):
     assert "clip not found" in capsys.readouterr().err
     assert main(["predict", str(clip), "--checkpoint", str(tmp_path / "no.pt")]) == 2
     assert "checkpoint not found" in capsys.readouterr().err
+    # A window model already scores every frame: --phases is refused, naming the checkpoint.
+    assert main(["predict", str(clip), "--checkpoint", str(checkpoint), "--phases", "2"]) == 2
+    err = capsys.readouterr().err
+    assert str(checkpoint) in err and "--temporal-sampling whole" in err and "'window'" in err
 
 
 def test_help_does_not_import_torch():

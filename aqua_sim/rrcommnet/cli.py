@@ -59,6 +59,36 @@ def _scales(text: str) -> tuple[float, ...]:
         ) from None
 
 
+def _phases(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a whole number >= 1")
+    return value
+
+
+def _add_phases_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--phases",
+        type=_phases,
+        default=1,
+        metavar="K",
+        help="models trained with --temporal-sampling whole: score K inputs per clip, input k "
+        "taking the frame at (k + 0.5) / K of every segment, scores averaged (default 1: the "
+        "middle frames only); K times the inference time",
+    )
+
+
+def _check_phases(config, phases: int, checkpoint) -> None:
+    if phases != 1 and config.temporal_sampling != "whole":
+        raise ValueError(
+            f"{checkpoint}: --phases applies to models trained with --temporal-sampling whole; "
+            f"this one uses {config.temporal_sampling!r}, whose windows already cover every frame"
+        )
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "train",
@@ -180,8 +210,8 @@ def register(subparsers) -> None:
         "evaluate",
         help="evaluate checkpoints with the paper's 10-crop protocol",
         description="Score every clip of a split: consecutive windows (one input over the "
-        "whole clip for a model trained with --temporal-sampling whole), 10 crops each, averaged "
-        "scores, softmax. Writes metrics.json, confusion.json, confusion.png and conditions.md "
+        "whole clip, or --phases of them, for a model trained with --temporal-sampling whole), "
+        "10 crops each, averaged scores, softmax. Writes metrics.json, confusion.json, confusion.png and conditions.md "
         "(per water) per checkpoint and a Table III-style table.md.",
     )
     p.add_argument(
@@ -218,6 +248,7 @@ def register(subparsers) -> None:
         default=0,
         help="torch CPU threads (default 0: one per core; 1 is faster on a busy machine)",
     )
+    _add_phases_argument(p)
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(handler=_evaluate)
 
@@ -235,6 +266,7 @@ def register(subparsers) -> None:
         default=0,
         help="torch CPU threads (default 0: one per core; 1 is faster on a busy machine)",
     )
+    _add_phases_argument(p)
     p.add_argument("--fp32", action="store_true")
     p.add_argument("--device", default="auto")
     p.set_defaults(handler=_predict)
@@ -323,6 +355,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             ckpt = load_checkpoint(path)
             check_classes(ckpt["class_names"], dataset, path)
             model, classes = model_from_checkpoint(ckpt)
+            _check_phases(model.config, args.phases, path)
             model = runtime.prepare_model(model, device, channels_last=device.type == "cpu")
             name = Path(path).resolve().parent.name or "model"
             while name in used:
@@ -336,9 +369,11 @@ def _evaluate(args: argparse.Namespace) -> int:
                 amp_dtype=amp,
                 workers=args.workers,
                 progress=not args.no_progress,
+                phases=args.phases,
             )
             summary = reval.summarize(predictions, classes)
             summary["checkpoint"], summary["split"] = str(path), args.split
+            summary["phases"] = args.phases
             summary["conditions"] = conditions
             reval.write_report(summary, out / name, name=name)
             results[name] = summary
@@ -353,7 +388,11 @@ def _evaluate(args: argparse.Namespace) -> int:
         (out / "summary.json").write_text(
             json.dumps(
                 {
-                    n: {"overall": r["overall"], "checkpoint": r["checkpoint"]}
+                    n: {
+                        "overall": r["overall"],
+                        "checkpoint": r["checkpoint"],
+                        "phases": r["phases"],
+                    }
                     for n, r in results.items()
                 },
                 indent=2,
@@ -382,6 +421,7 @@ def _predict(args: argparse.Namespace) -> int:
         if not clip.is_file():
             raise FileNotFoundError(f"clip not found: {clip}")
         model, classes = model_from_checkpoint(load_checkpoint(args.checkpoint))
+        _check_phases(model.config, args.phases, args.checkpoint)
         device = runtime.pick_device(args.device)
         model = runtime.prepare_model(model, device, channels_last=device.type == "cpu")
         frames = rdata.decode_all_frames(clip, crop_px=model.config.crop_px)
@@ -391,6 +431,7 @@ def _predict(args: argparse.Namespace) -> int:
             classes=classes,
             device=device,
             amp_dtype=runtime.autocast_dtype(device, cpu_bf16=not args.fp32),
+            phases=args.phases,
         )
     except (OSError, ValueError) as exc:
         return _user_error(exc)

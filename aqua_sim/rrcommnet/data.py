@@ -281,14 +281,19 @@ def training_window(clip_frames: int, *, num_frames: int, frame_step: int, rng) 
     return (start + np.arange(0, span, frame_step)) % clip_frames
 
 
-def whole_clip_frames(clip_frames: int, *, num_frames: int, rng=None) -> np.ndarray:
+def whole_clip_frames(
+    clip_frames: int, *, num_frames: int, rng=None, phase: float = 0.5
+) -> np.ndarray:
     """``num_frames`` frames spread over the whole clip: one per equal segment, in order.
 
-    With ``rng`` a random frame of each segment (training), without it the middle one (test).
+    With ``rng`` a random frame of each segment (training), without it the frame at ``phase``
+    (0 <= phase < 1) of each segment, by default the middle one (test).
     A clip shorter than ``num_frames`` repeats frames, which keeps time order.
     """
+    if not 0.0 <= phase < 1.0:
+        raise ValueError(f"phase must be in [0, 1), got {phase}")
     edges = np.linspace(0.0, clip_frames, num_frames + 1)
-    offsets = 0.5 if rng is None else rng.random(num_frames)
+    offsets = phase if rng is None else rng.random(num_frames)
     positions = edges[:-1] + offsets * np.diff(edges)
     return np.minimum(positions.astype(np.int64), clip_frames - 1)
 
@@ -309,18 +314,35 @@ def _unknown_sampling(sampling: str) -> ValueError:
 
 
 def test_chunks(
-    clip_frames: int, *, num_frames: int, frame_step: int, sampling: str = "window"
+    clip_frames: int,
+    *,
+    num_frames: int,
+    frame_step: int,
+    sampling: str = "window",
+    phases: int = 1,
 ) -> list[np.ndarray]:
     """The inputs that cover a clip at test time, as source frame indices.
 
     ``window``: the whole clip as consecutive windows, the last aligned to the clip's end; a
-    clip shorter than one window gives one looped window. ``whole``: one input, the middle
-    frame of each of ``num_frames`` equal segments.
+    clip shorter than one window gives one looped window. ``whole``: ``phases`` inputs, input
+    k the frame at (k + 0.5) / phases of each of ``num_frames`` equal segments (one input, the
+    middle frames, by default; more phases see more of every segment, as windows see every
+    frame). ``phases`` applies to ``whole`` only.
     """
+    if isinstance(phases, bool) or not isinstance(phases, int) or phases < 1:
+        raise ValueError(f"phases must be a whole number >= 1, got {phases!r}")
     if sampling == "whole":
-        return [whole_clip_frames(clip_frames, num_frames=num_frames)]
+        return [
+            whole_clip_frames(clip_frames, num_frames=num_frames, phase=(k + 0.5) / phases)
+            for k in range(phases)
+        ]
     if sampling != "window":
         raise _unknown_sampling(sampling)
+    if phases != 1:
+        raise ValueError(
+            "phases apply to models trained with temporal_sampling 'whole'; 'window' models "
+            "already score every frame in consecutive windows"
+        )
     span = num_frames * frame_step
     if clip_frames <= span:
         return [np.arange(0, span, frame_step) % clip_frames]
@@ -330,7 +352,7 @@ def test_chunks(
     return [s + np.arange(0, span, frame_step) for s in starts]
 
 
-def model_test_chunks(clip_frames: int, config) -> list[np.ndarray]:
+def model_test_chunks(clip_frames: int, config, *, phases: int = 1) -> list[np.ndarray]:
     """``test_chunks`` with the frames, step and sampling a model config (``RRCommNetConfig``)
     says, so validation and the test protocol read the same inputs."""
     return test_chunks(
@@ -338,6 +360,7 @@ def model_test_chunks(clip_frames: int, config) -> list[np.ndarray]:
         num_frames=config.num_frames,
         frame_step=config.frame_step,
         sampling=config.temporal_sampling,
+        phases=phases,
     )
 
 

@@ -1,7 +1,8 @@
 """The paper's test protocol and metrics: whole clips, 10 crops per window, averaged scores.
 
 Each clip is cut into consecutive windows of the model's length (``data.test_chunks``; a model
-trained with ``temporal_sampling="whole"`` takes one input spread over the clip); each
+trained with ``temporal_sampling="whole"`` takes one input spread over the clip, or
+``phases`` of them at staggered frames of each segment); each
 window is scored in 10 crops (four corners, centre, and the same flipped); scores are averaged
 over crops and windows, then a softmax gives the message probabilities. Flipped crops credit
 the mirror partner of a left/right message pair (``data.mirror_permutation``; the identity when
@@ -46,10 +47,17 @@ class ClipPrediction:
 
 @torch.no_grad()
 def predict_frames(
-    model: RRCommNet, frames: torch.Tensor, *, classes, device=None, amp_dtype=None
+    model: RRCommNet,
+    frames: torch.Tensor,
+    *,
+    classes,
+    device=None,
+    amp_dtype=None,
+    phases: int = 1,
 ) -> tuple[torch.Tensor, float, int]:
     """Message probabilities of one decoded clip (uint8 ``[n, h, w, 3]`` at working size).
 
+    ``phases``: inputs per clip of a whole-clip model (``data.test_chunks``).
     Returns (probabilities [num_classes], inference time in s, number of windows).
     """
     device = device or torch.device("cpu")
@@ -58,7 +66,7 @@ def predict_frames(
     perm = torch.tensor(rdata.mirror_permutation(classes), device=device)
     model.eval()
     t0 = time.perf_counter()
-    windows = rdata.model_test_chunks(len(frames), config)
+    windows = rdata.model_test_chunks(len(frames), config, phases=phases)
     total = torch.zeros(config.num_classes, device=device)
     for indices in windows:
         batch = transform(frames[torch.from_numpy(indices)]).to(device)  # [10, T, 3, s, s]
@@ -79,6 +87,7 @@ def evaluate_records(
     amp_dtype=None,
     workers: int = 0,
     progress: bool = True,
+    phases: int = 1,
 ) -> list[ClipPrediction]:
     """Run the protocol over ``records``. ``workers=0`` decodes in this process, so the
     inference times are not disturbed by decoding running beside them."""
@@ -94,7 +103,7 @@ def evaluate_records(
     predictions = []
     for frames, label, index in tqdm(loader, desc="evaluate", unit="clip", disable=not progress):
         probs, seconds, windows = predict_frames(
-            model, frames, classes=classes, device=device, amp_dtype=amp_dtype
+            model, frames, classes=classes, device=device, amp_dtype=amp_dtype, phases=phases
         )
         predictions.append(
             ClipPrediction(
