@@ -45,6 +45,7 @@ test: setup
 
 lint: setup
 	$(VENV)/bin/ruff check aqua_sim tests benchmarks generate.py
+	$(VENV)/bin/ruff format --check aqua_sim tests benchmarks generate.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -130,8 +130,10 @@ class Fields:
             raise self.error(key, f"expected a list of {length} numbers, got {value!r}")
         out = []
         for i, item in enumerate(value):
-            if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(
-                item
+            if (
+                isinstance(item, bool)
+                or not isinstance(item, (int, float))
+                or not math.isfinite(item)
             ):
                 raise self.error(f"{key}[{i}]", f"expected a finite number, got {item!r}")
             out.append(float(item))

@@ -93,23 +93,32 @@ class GenerationReport:
         return self.complete and not self.failures
 
     def summary(self) -> str:
-        lines = [f"{self.already_done + self.made} of {self.planned} clips in {self.out_dir} "
-                 f"({self.made} made now, {self.already_done} already there)"]
+        lines = [
+            f"{self.already_done + self.made} of {self.planned} clips in {self.out_dir} "
+            f"({self.made} made now, {self.already_done} already there)"
+        ]
         if self.made:
             rate = self.frames / self.wall_s if self.wall_s > 0 else float("nan")
-            lines.append(f"{self.frames} frames in {_hms(self.wall_s)} with {self.workers} "
-                         f"worker(s): {rate:.1f} frames/s")
+            lines.append(
+                f"{self.frames} frames in {_hms(self.wall_s)} with {self.workers} "
+                f"worker(s): {rate:.1f} frames/s"
+            )
             busy = sum(self.stage_s.values())
             if busy > 0:
                 names = {"setup": "renderer set-up", "image_formation": "image formation"}
-                parts = ", ".join(f"{names.get(k, k)} {100 * v / busy:.0f}%"
-                                  for k, v in self.stage_s.items() if v > 0)
+                parts = ", ".join(
+                    f"{names.get(k, k)} {100 * v / busy:.0f}%"
+                    for k, v in self.stage_s.items()
+                    if v > 0
+                )
                 lines.append(f"worker time: {parts}")
         for failure in self.failures:
             lines.append(failure.line())
         if self.gave_up:
-            lines.append(f"stopped after the first {len(self.failures)} clips all failed; "
-                         "fix the cause and rerun (finished clips are kept)")
+            lines.append(
+                f"stopped after the first {len(self.failures)} clips all failed; "
+                "fix the cause and rerun (finished clips are kept)"
+            )
         elif not self.complete:
             lines.append("incomplete: rerun the same command to make the missing clips")
         return "\n".join(lines)
@@ -139,22 +148,28 @@ def _prepare_out_dir(out_dir: Path, description: dict, overwrite: bool) -> None:
             old = None
         if old != description["config"]:
             if isinstance(old, dict):
-                differ = [k for k in description["config"]
-                          if old.get(k) != description["config"][k]]
+                differ = [
+                    k for k in description["config"] if old.get(k) != description["config"][k]
+                ]
             else:
                 differ = ["(unreadable dataset.json)"]
             raise DatasetError(
                 f"{out_dir} holds a dataset made with a different config (differs in: "
                 f"{', '.join(differ)}); pass --overwrite to delete it and start again, or "
-                "choose another --out")
+                "choose another --out"
+            )
     elif not existing.exists() and not overwrite:
-        others = [p.name for p in out_dir.iterdir()
-                  if p.name != files.LOCK_FILE and not p.name.endswith(".tmp")]
+        others = [
+            p.name
+            for p in out_dir.iterdir()
+            if p.name != files.LOCK_FILE and not p.name.endswith(".tmp")
+        ]
         if others:
             raise DatasetError(
                 f"{out_dir} is not empty and is not an aqua-sim dataset (no dataset.json; holds "
                 f"{', '.join(sorted(others)[:5])}); choose an empty or new folder, or pass "
-                "--overwrite (it removes only the generator's own files and folders)")
+                "--overwrite (it removes only the generator's own files and folders)"
+            )
     if overwrite:
         for name in files.OWNED_ENTRIES:
             path = out_dir / name
@@ -199,8 +214,9 @@ def _finalize(out_dir: Path, jobs: list[ClipJob]) -> None:
         path = out_dir / split / files.METADATA
         records, _ = files.read_records(path)
         files.write_records(path, records)
-        files.write_text(out_dir / "annotations" / f"{split}.txt",
-                         files.annotation_lines(split, records))
+        files.write_text(
+            out_dir / "annotations" / f"{split}.txt", files.annotation_lines(split, records)
+        )
 
 
 def generate_dataset(
@@ -235,8 +251,7 @@ def generate_dataset(
         raise DatasetError(f"fps: {exc}") from None
     layers = check_layers(layers)
     instances = check_int("instances", instances, 1, MAX_INSTANCES)
-    random_conditions = check_int("random_conditions", random_conditions, 0,
-                                  MAX_RANDOM_CONDITIONS)
+    random_conditions = check_int("random_conditions", random_conditions, 0, MAX_RANDOM_CONDITIONS)
     seed = check_int("seed", seed, 0, 2**63 - 1)
     workers = default_workers() if workers is None else check_int("workers", workers, 1, 512)
     if max_duration_s is not None and not (math.isfinite(max_duration_s) and max_duration_s > 0):
@@ -247,11 +262,20 @@ def generate_dataset(
 
     # 2. Plan every clip.
     all_gestures, selected, chosen = resolve_inputs(gestures, conditions, random_conditions, seed)
-    jobs = plan_jobs(selected, chosen, instances=instances, seed=seed,
-                     num_classes=len(all_gestures))
-    config = resolved_config(selected, chosen, seed=seed, instances=instances,
-                             random_conditions=random_conditions, size=size, fps=fps,
-                             layers=layers, max_duration_s=max_duration_s)
+    jobs = plan_jobs(
+        selected, chosen, instances=instances, seed=seed, num_classes=len(all_gestures)
+    )
+    config = resolved_config(
+        selected,
+        chosen,
+        seed=seed,
+        instances=instances,
+        random_conditions=random_conditions,
+        size=size,
+        fps=fps,
+        layers=layers,
+        max_duration_s=max_duration_s,
+    )
     description = dataset_description(all_gestures, jobs, chosen, config)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -264,13 +288,26 @@ def generate_dataset(
         done = _finished_records(out_dir, jobs, bool(layers))
         todo = [j for j in jobs if j.clip_id not in done]
         workers = max(1, min(workers, len(todo))) if todo else workers
-        report = GenerationReport(out_dir=out_dir, planned=len(jobs), already_done=len(done),
-                                  workers=workers, stage_s=dict.fromkeys(("setup", *STAGES), 0.0))
+        report = GenerationReport(
+            out_dir=out_dir,
+            planned=len(jobs),
+            already_done=len(done),
+            workers=workers,
+            stage_s=dict.fromkeys(("setup", *STAGES), 0.0),
+        )
         # 4. Render in worker processes, recording each clip as it lands.
         try:
-            _run(out_dir, todo, report, all_gestures, {c.id: c for c in chosen}, seed,
-                 ClipSettings(str(out_dir), size[0], size[1], fps, layers, max_duration_s),
-                 workers, progress)
+            _run(
+                out_dir,
+                todo,
+                report,
+                all_gestures,
+                {c.id: c for c in chosen},
+                seed,
+                ClipSettings(str(out_dir), size[0], size[1], fps, layers, max_duration_s),
+                workers,
+                progress,
+            )
         finally:
             # 5. Sorted metadata and annotation lists, whatever happened.
             _finalize(out_dir, jobs)
@@ -289,41 +326,65 @@ def _run(out_dir, todo, report, all_gestures, conditions, seed, settings, worker
     if render.GL_BACKEND is None:
         raise DatasetError(render.gl_unavailable_message(None))
     by_id = {j.clip_id: j for j in todo}
-    tasks = [Task(j.clip_id, j.condition_id,
-                  (j, all_gestures[j.gesture_id], conditions[j.condition_id], seed)) for j in todo]
+    tasks = [
+        Task(
+            j.clip_id,
+            j.condition_id,
+            (j, all_gestures[j.gesture_id], conditions[j.condition_id], seed),
+        )
+        for j in todo
+    ]
     # llvmpipe spreads one context over several cores; with a worker per core that oversubscribes.
     env = {"LP_NUM_THREADS": "1"} if workers > 1 and "LP_NUM_THREADS" not in os.environ else {}
-    bar = tqdm(total=report.planned, initial=report.already_done, unit="clip", desc="clips",
-               disable=not progress, file=sys.stderr, dynamic_ncols=True, smoothing=0.05)
+    bar = tqdm(
+        total=report.planned,
+        initial=report.already_done,
+        unit="clip",
+        desc="clips",
+        disable=not progress,
+        file=sys.stderr,
+        dynamic_ncols=True,
+        smoothing=0.05,
+    )
     start = time.perf_counter()
     results = run_tasks(
-        tasks, handler_factory=functools.partial(ClipHandler, settings), workers=workers,
-        env=env, should_stop=lambda: report.made == 0
-        and len(report.failures) >= _GIVE_UP_AFTER_FAILURES)
+        tasks,
+        handler_factory=functools.partial(ClipHandler, settings),
+        workers=workers,
+        env=env,
+        should_stop=lambda: report.made == 0 and len(report.failures) >= _GIVE_UP_AFTER_FAILURES,
+    )
     try:
         for result in results:
             job = by_id[result.key]
             if result.ok:
                 if result.retried_after:
-                    bar.write(f"made {job.clip_id} on a second try: {result.retried_after} on the "
-                              "first", file=sys.stderr)
+                    bar.write(
+                        f"made {job.clip_id} on a second try: {result.retried_after} on the first",
+                        file=sys.stderr,
+                    )
                 files.append_record(out_dir / job.split / files.METADATA, result.value["record"])
                 report.made += 1
                 report.frames += result.value["frames"]
                 for stage, seconds in result.value["timings_s"].items():
                     report.stage_s[stage] = report.stage_s.get(stage, 0.0) + seconds
             else:
-                failure = ClipFailure(job.clip_id, job.label, job.condition_id, result.error,
-                                      result.detail)
+                failure = ClipFailure(
+                    job.clip_id, job.label, job.condition_id, result.error, result.detail
+                )
                 report.failures.append(failure)
                 bar.write(failure.line(), file=sys.stderr)
             report.wall_s = time.perf_counter() - start
-            bar.set_postfix_str(f"{report.frames / max(report.wall_s, 1e-9):.0f} frames/s",
-                                refresh=False)
+            bar.set_postfix_str(
+                f"{report.frames / max(report.wall_s, 1e-9):.0f} frames/s", refresh=False
+            )
             bar.update(1)
     finally:
         results.close()
         bar.close()
         report.wall_s = time.perf_counter() - start
-    report.gave_up = report.made == 0 and len(report.failures) >= _GIVE_UP_AFTER_FAILURES \
+    report.gave_up = (
+        report.made == 0
+        and len(report.failures) >= _GIVE_UP_AFTER_FAILURES
         and report.already_done + len(report.failures) < report.planned
+    )

@@ -77,7 +77,8 @@ def _layers(text: str) -> list[str]:
     unknown = [i for i in items if i not in LAYERS]
     if unknown:
         raise argparse.ArgumentTypeError(
-            f"unknown layer(s) {', '.join(unknown)}; valid: {', '.join(LAYERS)}")
+            f"unknown layer(s) {', '.join(unknown)}; valid: {', '.join(LAYERS)}"
+        )
     return items
 
 
@@ -89,43 +90,86 @@ def _cores() -> int:
 
 
 def add_generate_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--out", default="data", metavar="OUT",
-                   help="dataset folder (default: ./data)")
-    p.add_argument("--gestures", type=comma_list, action="extend", metavar="IDS",
-                   help="comma-separated message ids, e.g. battery_low,u_turn (default: all "
-                        "messages in gestures/; see 'aqua-sim list')")
-    p.add_argument("--conditions", type=comma_list, action="extend", metavar="IDS",
-                   help="comma-separated condition ids (default: all conditions in "
-                        "environments/; see 'aqua-sim list')")
-    p.add_argument("--random-conditions", type=_int_in(0, 1000), default=0, metavar="N",
-                   help="also sample N random conditions from the families' distributions "
-                        "(every fifth is a test condition; default 0)")
-    p.add_argument("--instances", type=_int_in(1, 1000), default=1, metavar="K",
-                   help="varied instances per (message, condition) (default 1)")
-    p.add_argument("--seed", type=_int_in(0, 2**63 - 1), default=0,
-                   help="master seed; every clip's seed derives from it and the clip's identity "
-                        "(default 0)")
-    p.add_argument("--workers", type=_int_in(0, 512), default=0, metavar="N",
-                   help=f"worker processes; 0 = one per core (default, {_cores()} here)")
-    p.add_argument("--size", type=_size, default=(320, 256), metavar="WxH",
-                   help="frame size in pixels, even sides (default 320x256)")
+    p.add_argument("--out", default="data", metavar="OUT", help="dataset folder (default: ./data)")
+    p.add_argument(
+        "--gestures",
+        type=comma_list,
+        action="extend",
+        metavar="IDS",
+        help="comma-separated message ids, e.g. battery_low,u_turn (default: all "
+        "messages in gestures/; see 'aqua-sim list')",
+    )
+    p.add_argument(
+        "--conditions",
+        type=comma_list,
+        action="extend",
+        metavar="IDS",
+        help="comma-separated condition ids (default: all conditions in "
+        "environments/; see 'aqua-sim list')",
+    )
+    p.add_argument(
+        "--random-conditions",
+        type=_int_in(0, 1000),
+        default=0,
+        metavar="N",
+        help="also sample N random conditions from the families' distributions "
+        "(every fifth is a test condition; default 0)",
+    )
+    p.add_argument(
+        "--instances",
+        type=_int_in(1, 1000),
+        default=1,
+        metavar="K",
+        help="varied instances per (message, condition) (default 1)",
+    )
+    p.add_argument(
+        "--seed",
+        type=_int_in(0, 2**63 - 1),
+        default=0,
+        help="master seed; every clip's seed derives from it and the clip's identity (default 0)",
+    )
+    p.add_argument(
+        "--workers",
+        type=_int_in(0, 512),
+        default=0,
+        metavar="N",
+        help=f"worker processes; 0 = one per core (default, {_cores()} here)",
+    )
+    p.add_argument(
+        "--size",
+        type=_size,
+        default=(320, 256),
+        metavar="WxH",
+        help="frame size in pixels, even sides (default 320x256)",
+    )
     p.add_argument("--fps", type=_fps, default=30.0, help="frames per second (default 30)")
-    p.add_argument("--layers", type=_layers, action="extend", metavar="LIST",
-                   help="extra per-clip layers in layers/<clip>.npz: depth (16-bit PNG, mm), "
-                        "mask (robot segmentation, packed bits)")
-    p.add_argument("--overwrite", action="store_true",
-                   help="delete the dataset in OUT (only the generator's own files) and start "
-                        "again; without it a run resumes an OUT made with the same settings "
-                        "and refuses one made with others")
+    p.add_argument(
+        "--layers",
+        type=_layers,
+        action="extend",
+        metavar="LIST",
+        help="extra per-clip layers in layers/<clip>.npz: depth (16-bit PNG, mm), "
+        "mask (robot segmentation, packed bits)",
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="delete the dataset in OUT (only the generator's own files) and start "
+        "again; without it a run resumes an OUT made with the same settings "
+        "and refuses one made with others",
+    )
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "generate", help="render the labelled gesture dataset (default: every message in every "
-                         "condition, into ./data)",
+        "generate",
+        help="render the labelled gesture dataset (default: every message in every "
+        "condition, into ./data)",
         description="Render every (message, condition, instance) as an H.264 MP4 with its "
-                    "metadata, annotation lists and ground truth, in parallel worker processes.",
-        epilog=_GENERATE_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+        "metadata, annotation lists and ground truth, in parallel worker processes.",
+        epilog=_GENERATE_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     add_generate_arguments(p)
     p.set_defaults(handler=run_generate)
 
@@ -133,33 +177,40 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(handler=run_list)
 
-    p = sub.add_parser("preview", help="render one clip and a contact sheet of its frames",
-                       description="Render one clip exactly as 'generate' would with the same "
-                                   "seed, plus a PNG contact sheet of 12 of its frames.")
+    p = sub.add_parser(
+        "preview",
+        help="render one clip and a contact sheet of its frames",
+        description="Render one clip exactly as 'generate' would with the same "
+        "seed, plus a PNG contact sheet of 12 of its frames.",
+    )
     p.add_argument("message", metavar="MESSAGE", help="message id, e.g. battery_low")
     p.add_argument("--condition", metavar="ID", help="condition id (default: the first one)")
     p.add_argument("--out", default="preview", help="output folder (default: ./preview)")
     p.add_argument("--seed", type=_int_in(0, 2**63 - 1), default=0, help="master seed (default 0)")
     p.add_argument("--instance", type=_int_in(0, 999), default=0, help="instance (default 0)")
-    p.add_argument("--size", type=_size, default=(320, 256), metavar="WxH",
-                   help="frame size (default 320x256)")
+    p.add_argument(
+        "--size", type=_size, default=(320, 256), metavar="WxH", help="frame size (default 320x256)"
+    )
     p.add_argument("--fps", type=_fps, default=30.0, help="frames per second (default 30)")
     p.set_defaults(handler=run_preview)
 
-    p = sub.add_parser("validate", help="check that every file of a dataset decodes and agrees "
-                                        "with the metadata")
+    p = sub.add_parser(
+        "validate", help="check that every file of a dataset decodes and agrees with the metadata"
+    )
     p.add_argument("out", metavar="OUT", help="dataset folder")
-    p.add_argument("--quick", action="store_true",
-                   help="count packets instead of decoding every frame")
+    p.add_argument(
+        "--quick", action="store_true", help="count packets instead of decoding every frame"
+    )
     p.set_defaults(handler=run_validate)
 
-    p = sub.add_parser("export-frames",
-                       help="export to the frame folders of the RRCommNet / Late-Temporal-BERT "
-                            "trainers",
-                       description="Write DEST/rrcomm_frames/<clip>/img_00001.jpg ... and the "
-                                   "split files DEST/settings/rrcomm/{train,val}_split1.txt "
-                                   "(also *_rgb_split1.txt) of '<clip_dir> <num_frames> <label>'"
-                                   " lines; test clips go to the val lists. Resumable.")
+    p = sub.add_parser(
+        "export-frames",
+        help="export to the frame folders of the RRCommNet / Late-Temporal-BERT trainers",
+        description="Write DEST/rrcomm_frames/<clip>/img_00001.jpg ... and the "
+        "split files DEST/settings/rrcomm/{train,val}_split1.txt "
+        "(also *_rgb_split1.txt) of '<clip_dir> <num_frames> <label>'"
+        " lines; test clips go to the val lists. Resumable.",
+    )
     p.add_argument("out", metavar="OUT", help="dataset folder")
     p.add_argument("dest", metavar="DEST", help="export folder")
     p.add_argument("--quality", type=_int_in(1, 100), default=95, help="JPEG quality (95)")
@@ -182,15 +233,25 @@ def run_generate(args: argparse.Namespace) -> int:
     signal.signal(signal.SIGTERM, _raise_interrupt)  # `kill` stops as cleanly as Ctrl-C
     try:
         report = generate_dataset(
-            args.out, gestures=args.gestures, conditions=args.conditions,
-            random_conditions=args.random_conditions, instances=args.instances, seed=args.seed,
-            workers=args.workers or None, size=args.size, fps=args.fps,
-            layers=args.layers or (), overwrite=args.overwrite)
+            args.out,
+            gestures=args.gestures,
+            conditions=args.conditions,
+            random_conditions=args.random_conditions,
+            instances=args.instances,
+            seed=args.seed,
+            workers=args.workers or None,
+            size=args.size,
+            fps=args.fps,
+            layers=args.layers or (),
+            overwrite=args.overwrite,
+        )
     except (DatasetError, ConfigError) as exc:
         return _error("generate", str(exc))
     except KeyboardInterrupt:
-        print("interrupted: finished clips are kept; rerun the same command to resume",
-              file=sys.stderr)
+        print(
+            "interrupted: finished clips are kept; rerun the same command to resume",
+            file=sys.stderr,
+        )
         return 130
     print(report.summary())
     return 0 if report.ok else 1
@@ -208,12 +269,32 @@ def run_list(args: argparse.Namespace) -> int:
     except ConfigError as exc:
         return _error("list", str(exc))
     if args.json:
-        print(json.dumps({
-            "messages": [{"id": g.id, "index": g.index, "label": g.label, "type": g.type,
-                          "description": g.description} for g in gestures.values()],
-            "conditions": [{"id": c.id, "family": c.family, "split": c.split,
-                            "description": c.description} for c in conditions.values()],
-        }, indent=2))
+        print(
+            json.dumps(
+                {
+                    "messages": [
+                        {
+                            "id": g.id,
+                            "index": g.index,
+                            "label": g.label,
+                            "type": g.type,
+                            "description": g.description,
+                        }
+                        for g in gestures.values()
+                    ],
+                    "conditions": [
+                        {
+                            "id": c.id,
+                            "family": c.family,
+                            "split": c.split,
+                            "description": c.description,
+                        }
+                        for c in conditions.values()
+                    ],
+                },
+                indent=2,
+            )
+        )
         return 0
     print(f"messages ({len(gestures)}; ids for --gestures):")
     for g in gestures.values():
@@ -230,9 +311,15 @@ def run_preview(args: argparse.Namespace) -> int:
     from aqua_sim.dataset_tools import preview_clip
 
     try:
-        paths = preview_clip(args.message, condition=args.condition, out_dir=args.out,
-                             seed=args.seed, instance=args.instance, size=args.size,
-                             fps=args.fps)
+        paths = preview_clip(
+            args.message,
+            condition=args.condition,
+            out_dir=args.out,
+            seed=args.seed,
+            instance=args.instance,
+            size=args.size,
+            fps=args.fps,
+        )
     except (DatasetError, ConfigError) as exc:
         return _error("preview", str(exc))
     for kind, path in paths.items():

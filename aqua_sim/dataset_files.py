@@ -154,8 +154,10 @@ def encode_layers(depth_m: list[np.ndarray] | None, mask: list[np.ndarray] | Non
     if depth_m is not None:
         chunks, offsets = [], [0]
         for frame in depth_m:
-            mm = np.round(np.clip(np.nan_to_num(frame, nan=DEPTH_MAX_M, posinf=DEPTH_MAX_M),
-                                  0.0, DEPTH_MAX_M) / DEPTH_UNIT_M).astype(np.uint16)
+            mm = np.round(
+                np.clip(np.nan_to_num(frame, nan=DEPTH_MAX_M, posinf=DEPTH_MAX_M), 0.0, DEPTH_MAX_M)
+                / DEPTH_UNIT_M
+            ).astype(np.uint16)
             ok, png = cv2.imencode(".png", mm, [cv2.IMWRITE_PNG_COMPRESSION, 6])
             if not ok:
                 raise RuntimeError("OpenCV could not encode a depth frame as PNG")

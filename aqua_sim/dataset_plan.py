@@ -30,8 +30,6 @@ MAX_INSTANCES = 1000
 MAX_RANDOM_CONDITIONS = 1000
 
 
-
-
 def clip_id(label: str, condition_id: str, instance: int) -> str:
     return f"{label}__{condition_id}__{instance:02d}"
 
@@ -86,24 +84,34 @@ class ClipJob:
         return f"{self.class_dir}/{self.clip_id}.mp4"
 
 
-def plan_jobs(gestures: Sequence, conditions: Sequence, *, instances: int, seed: int,
-              num_classes: int) -> list[ClipJob]:
+def plan_jobs(
+    gestures: Sequence, conditions: Sequence, *, instances: int, seed: int, num_classes: int
+) -> list[ClipJob]:
     """Every (message, condition, instance) in class, condition, instance order."""
     jobs = []
     for gesture in gestures:
         folder = files.class_folder(gesture.index, gesture.label, num_classes)
         for condition in conditions:
             if condition.split not in files.SPLITS:
-                raise DatasetError(f"condition {condition.id}: split {condition.split!r} "
-                                   f"is not one of {', '.join(files.SPLITS)}")
+                raise DatasetError(
+                    f"condition {condition.id}: split {condition.split!r} "
+                    f"is not one of {', '.join(files.SPLITS)}"
+                )
             for k in range(instances):
-                jobs.append(ClipJob(
-                    clip_id=clip_id(gesture.label, condition.id, k),
-                    gesture_id=gesture.id, condition_id=condition.id, instance=k,
-                    split=condition.split, label=gesture.label, label_id=gesture.index - 1,
-                    class_dir=folder, seed=clip_seed(seed, gesture.id, condition.id, k),
-                    scene_seed=scene_seed(seed, condition.id),
-                ))
+                jobs.append(
+                    ClipJob(
+                        clip_id=clip_id(gesture.label, condition.id, k),
+                        gesture_id=gesture.id,
+                        condition_id=condition.id,
+                        instance=k,
+                        split=condition.split,
+                        label=gesture.label,
+                        label_id=gesture.index - 1,
+                        class_dir=folder,
+                        seed=clip_seed(seed, gesture.id, condition.id, k),
+                        scene_seed=scene_seed(seed, condition.id),
+                    )
+                )
     ids = [j.clip_id for j in jobs]
     if len(set(ids)) != len(ids):
         raise DatasetError("two clips share an id: message labels or condition ids repeat")
@@ -128,8 +136,10 @@ def check_size(size) -> tuple[int, int]:
         raise DatasetError(f"size {size!r}: expected (width, height)") from None
     for name, v in (("width", width), ("height", height)):
         if not 16 <= v <= MAX_SIDE_PX or v % 2:
-            raise DatasetError(f"size {width}x{height}: {name} must be an even number of pixels "
-                               f"from 16 to {MAX_SIDE_PX} (H.264 yuv420p needs even sides)")
+            raise DatasetError(
+                f"size {width}x{height}: {name} must be an even number of pixels "
+                f"from 16 to {MAX_SIDE_PX} (H.264 yuv420p needs even sides)"
+            )
     return width, height
 
 
@@ -194,13 +204,18 @@ def _package_version(name: str) -> str:
         return "unknown"
 
 
-def resolved_config(gestures, conditions, *, seed, instances, random_conditions, size, fps,
-                    layers, max_duration_s) -> dict:
+def resolved_config(
+    gestures, conditions, *, seed, instances, random_conditions, size, fps, layers, max_duration_s
+) -> dict:
     """Everything that decides the dataset's bytes; a resumed run must match it exactly."""
     return {
         "format_version": FORMAT_VERSION,
-        "generator": {"aqua_sim": __version__, "mujoco": _package_version("mujoco"),
-                      "av": _package_version("av"), "numpy": _package_version("numpy")},
+        "generator": {
+            "aqua_sim": __version__,
+            "mujoco": _package_version("mujoco"),
+            "av": _package_version("av"),
+            "numpy": _package_version("numpy"),
+        },
         "seed": seed,
         "messages": {g.id: _gesture_digest(g) for g in gestures},
         "conditions": {c.id: _condition_config(c) for c in conditions},
@@ -211,8 +226,12 @@ def resolved_config(gestures, conditions, *, seed, instances, random_conditions,
         "fps": fps,
         "layers": list(layers),
         "max_duration_s": max_duration_s,
-        "video": {"encoder": video.CODEC, "pix_fmt": video.PIX_FMT, "preset": video.PRESET,
-                  "crf": video.CRF},
+        "video": {
+            "encoder": video.CODEC,
+            "pix_fmt": video.PIX_FMT,
+            "preset": video.PRESET,
+            "crf": video.CRF,
+        },
     }
 
 
@@ -224,15 +243,30 @@ def dataset_description(all_gestures, jobs: list[ClipJob], conditions, config: d
     return {
         "name": "aqua-sim RRCommNet gestures",
         "format_version": FORMAT_VERSION,
-        "classes": [{"index": g.index, "label_id": g.index - 1, "label": g.label, "id": g.id,
-                     "name": g.name, "type": g.type, "description": g.description}
-                    for g in all_gestures.values()],
+        "classes": [
+            {
+                "index": g.index,
+                "label_id": g.index - 1,
+                "label": g.label,
+                "id": g.id,
+                "name": g.name,
+                "type": g.type,
+                "description": g.description,
+            }
+            for g in all_gestures.values()
+        ],
         "num_classes": len(all_gestures),
         "fps": config["fps"],
         "width": config["width"],
         "height": config["height"],
-        "codec": {"container": "mp4", "codec": "h264", "encoder": video.CODEC,
-                  "pix_fmt": video.PIX_FMT, "preset": video.PRESET, "crf": video.CRF},
+        "codec": {
+            "container": "mp4",
+            "codec": "h264",
+            "encoder": video.CODEC,
+            "pix_fmt": video.PIX_FMT,
+            "preset": video.PRESET,
+            "crf": video.CRF,
+        },
         "generator": {"name": "aqua-sim", "version": __version__},
         "master_seed": config["seed"],
         "num_clips": len(jobs),
@@ -240,4 +274,3 @@ def dataset_description(all_gestures, jobs: list[ClipJob], conditions, config: d
         "layers": config["layers"],
         "config": config,
     }
-

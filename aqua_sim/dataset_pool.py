@@ -59,8 +59,9 @@ def _worker_loop(conn: Connection, handler_factory: Callable, env: dict[str, str
             try:
                 result = TaskResult(key, True, handler(payload))
             except Exception as exc:  # noqa: BLE001 - reported per task, the worker goes on
-                result = TaskResult(key, False, error=f"{type(exc).__name__}: {exc}",
-                                    detail=traceback.format_exc())
+                result = TaskResult(
+                    key, False, error=f"{type(exc).__name__}: {exc}", detail=traceback.format_exc()
+                )
             try:
                 conn.send(result)
             except (BrokenPipeError, OSError):
@@ -74,8 +75,9 @@ def _worker_loop(conn: Connection, handler_factory: Callable, env: dict[str, str
 class _Worker:
     def __init__(self, ctx, handler_factory: Callable, env: dict[str, str]):
         self.conn, child = ctx.Pipe()
-        self.process = ctx.Process(target=_worker_loop, args=(child, handler_factory, env),
-                                   daemon=True)
+        self.process = ctx.Process(
+            target=_worker_loop, args=(child, handler_factory, env), daemon=True
+        )
         self.process.start()
         child.close()
         self.task: Task | None = None
@@ -202,17 +204,20 @@ def run_tasks(
                         continue
                     tries = len(deaths[task.key])
                     result = TaskResult(
-                        task.key, False,
+                        task.key,
+                        False,
                         error=f"worker process died ({how})"
                         + (f" on each of {tries} tries" if tries > 1 else ""),
                         detail=f"pid {pid} died running the task; "
-                        f"its workers died by: {', '.join(deaths[task.key])}")
+                        f"its workers died by: {', '.join(deaths[task.key])}",
+                    )
                     pool[i] = _Worker(ctx, handler_factory, env) if queue else _Dead()
                 else:
                     worker.task = None
                     if task.key in deaths:
                         result = dataclasses.replace(
-                            result, retried_after=f"worker process died ({deaths[task.key][-1]})")
+                            result, retried_after=f"worker process died ({deaths[task.key][-1]})"
+                        )
                 yield result
         clean_exit = True
     finally:

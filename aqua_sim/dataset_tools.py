@@ -21,8 +21,17 @@ from aqua_sim import dataset_files as files
 from aqua_sim import video
 from aqua_sim.dataset_plan import DatasetError
 
-_TRUTH_KEYS = ("t", "pos", "quat", "body_rates", "flipper_angles", "setpoint_quat",
-               "camera_pos", "camera_quat", "bbox_xyxy")
+_TRUTH_KEYS = (
+    "t",
+    "pos",
+    "quat",
+    "body_rates",
+    "flipper_angles",
+    "setpoint_quat",
+    "camera_pos",
+    "camera_quat",
+    "bbox_xyxy",
+)
 
 
 # -- validate -----------------------------------------------------------------------------
@@ -77,13 +86,16 @@ def validate_dataset(out_dir: str | os.PathLike, *, decode: bool = True) -> Vali
         if bad:
             problem(f"{split}/{files.METADATA}: {bad} unreadable line(s)")
         if len(records) != info["clips"]:
-            problem(f"{split}: {len(records)} of {info['clips']} clips in {files.METADATA} "
-                    "(incomplete run? rerun the same generate command)")
+            problem(
+                f"{split}: {len(records)} of {info['clips']} clips in {files.METADATA} "
+                "(incomplete run? rerun the same generate command)"
+            )
         listed = set()
         for record in records:
             listed.add(record["file_name"])
-            _check_clip(out_dir, split, record, labels, (width, height, fps), layers, decode,
-                        report)
+            _check_clip(
+                out_dir, split, record, labels, (width, height, fps), layers, decode, report
+            )
         annotations = out_dir / "annotations" / f"{split}.txt"
         expected = files.annotation_lines(split, records)
         if not annotations.is_file():
@@ -96,8 +108,10 @@ def validate_dataset(out_dir: str | os.PathLike, *, decode: bool = True) -> Vali
                 problem(f"{split}/{name} is not in {files.METADATA} (left by an interrupted run?)")
     leftovers = [p for p in out_dir.rglob(".*.tmp")]
     if leftovers:
-        report.warnings.append(f"{len(leftovers)} temporary file(s) from an interrupted run "
-                               "(the next generate run removes them)")
+        report.warnings.append(
+            f"{len(leftovers)} temporary file(s) from an interrupted run "
+            "(the next generate run removes them)"
+        )
     return report
 
 
@@ -106,8 +120,11 @@ def _check_clip(out_dir, split, record, labels, geometry, layers, decode, report
     width, height, fps = geometry
     name = f"{split}/{record['file_name']}"
     label_id, label = record.get("label_id"), record.get("label")
-    if not isinstance(label_id, int) or not 0 <= label_id < len(labels) \
-            or labels[label_id] != label:
+    if (
+        not isinstance(label_id, int)
+        or not 0 <= label_id < len(labels)
+        or labels[label_id] != label
+    ):
         problem(f"{name}: label {label!r} / label_id {label_id!r} disagree with classInd.txt")
     else:
         folder = files.class_folder(label_id + 1, label, len(labels))
@@ -142,8 +159,10 @@ def _check_clip(out_dir, split, record, labels, geometry, layers, decode, report
             if key not in arrays:
                 problem(f"ground_truth/{truth.name}: no {key!r}")
             elif len(arrays[key]) != record.get("frames"):
-                problem(f"ground_truth/{truth.name}: {key} has {len(arrays[key])} rows, "
-                        f"clip has {record.get('frames')} frames")
+                problem(
+                    f"ground_truth/{truth.name}: {key} has {len(arrays[key])} rows, "
+                    f"clip has {record.get('frames')} frames"
+                )
         if "t" in arrays and np.any(np.diff(arrays["t"]) <= 0):
             problem(f"ground_truth/{truth.name}: t is not increasing")
     except Exception as exc:  # noqa: BLE001
@@ -152,8 +171,10 @@ def _check_clip(out_dir, split, record, labels, geometry, layers, decode, report
         layer_path = out_dir / "layers" / f"{record['clip_id']}.npz"
         try:
             decoded = files.decode_layers(layer_path)
-            for key in ("depth_m" if "depth" in layers else None,
-                        "mask" if "mask" in layers else None):
+            for key in (
+                "depth_m" if "depth" in layers else None,
+                "mask" if "mask" in layers else None,
+            ):
                 if key is None:
                     continue
                 shape = decoded[key].shape if key in decoded else None
@@ -166,12 +187,15 @@ def _check_clip(out_dir, split, record, labels, geometry, layers, decode, report
 # -- export to frame folders ----------------------------------------------------------------
 
 FRAME_PATTERN = "img_{:05d}.jpg"  # 1-based, as the trainers' "img_%05d.jpg"
-SPLIT_FILES = {"train": ("train_split1.txt", "train_rgb_split1.txt"),
-               "test": ("val_split1.txt", "val_rgb_split1.txt")}
+SPLIT_FILES = {
+    "train": ("train_split1.txt", "train_rgb_split1.txt"),
+    "test": ("val_split1.txt", "val_rgb_split1.txt"),
+}
 
 
-def export_frames(out_dir: str | os.PathLike, dest: str | os.PathLike, *,
-                  quality: int = 95) -> tuple[int, int]:
+def export_frames(
+    out_dir: str | os.PathLike, dest: str | os.PathLike, *, quality: int = 95
+) -> tuple[int, int]:
     """Write ``dest/rrcomm_frames/<clip>/img_00001.jpg`` ... and ``dest/settings/rrcomm/``.
 
     The split files hold ``<clip_dir> <num_frames> <label_id>`` lines; ``train_split1.txt``
@@ -200,13 +224,16 @@ def export_frames(out_dir: str | os.PathLike, dest: str | os.PathLike, *,
                 tmp = frames_dir / f".{record['clip_id']}.{os.getpid()}.tmp"
                 tmp.mkdir()
                 count = 0
-                for count, rgb in enumerate(video.iter_frames(out_dir / split /
-                                                              record["file_name"]), start=1):
+                for count, rgb in enumerate(
+                    video.iter_frames(out_dir / split / record["file_name"]), start=1
+                ):
                     (tmp / FRAME_PATTERN.format(count)).write_bytes(files.encode_jpeg(rgb, quality))
                 if count != record["frames"]:
                     shutil.rmtree(tmp)
-                    raise DatasetError(f"{split}/{record['file_name']}: decoded {count} frames, "
-                                       f"metadata says {record['frames']}; run validate")
+                    raise DatasetError(
+                        f"{split}/{record['file_name']}: decoded {count} frames, "
+                        f"metadata says {record['frames']}; run validate"
+                    )
                 os.replace(tmp, clip_dir)
                 exported += 1
             lines.append(f"{record['clip_id']} {record['frames']} {record['label_id']}\n")
@@ -220,8 +247,9 @@ def export_frames(out_dir: str | os.PathLike, dest: str | os.PathLike, *,
 # -- preview --------------------------------------------------------------------------------
 
 
-def contact_sheet(frames: np.ndarray, *, fps: float, columns: int = 4, tiles: int = 12,
-                  title: str = "") -> np.ndarray:
+def contact_sheet(
+    frames: np.ndarray, *, fps: float, columns: int = 4, tiles: int = 12, title: str = ""
+) -> np.ndarray:
     """Evenly spaced frames of a clip on one RGB image, each stamped with its time."""
     import cv2
 
@@ -233,13 +261,20 @@ def contact_sheet(frames: np.ndarray, *, fps: float, columns: int = 4, tiles: in
     sheet = np.full((bar + rows * (h + 2), columns * (w + 2), 3), 255, np.uint8)
     scale = max(0.35, w / 640)
     if title:
-        cv2.putText(sheet, title, (4, 17), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1,
-                    cv2.LINE_AA)
+        cv2.putText(sheet, title, (4, 17), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
     for k, i in enumerate(picks):
         r, c = divmod(k, columns)
         tile = frames[i].copy()
-        cv2.putText(tile, f"{i / fps:.1f} s", (4, h - 6), cv2.FONT_HERSHEY_SIMPLEX, scale,
-                    (255, 255, 255), 1, cv2.LINE_AA)
+        cv2.putText(
+            tile,
+            f"{i / fps:.1f} s",
+            (4, h - 6),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            scale,
+            (255, 255, 255),
+            1,
+            cv2.LINE_AA,
+        )
         y, x = bar + r * (h + 2) + 1, c * (w + 2) + 1
         sheet[y : y + h, x : x + w] = tile
     return sheet
@@ -255,9 +290,16 @@ def write_png(path: Path, rgb: np.ndarray) -> None:
         f.write(png.tobytes())
 
 
-def preview_clip(message: str, *, condition: str | None = None, out_dir: str | os.PathLike =
-                 "preview", seed: int = 0, instance: int = 0, size=(320, 256),
-                 fps: float = 30.0) -> dict[str, Path]:
+def preview_clip(
+    message: str,
+    *,
+    condition: str | None = None,
+    out_dir: str | os.PathLike = "preview",
+    seed: int = 0,
+    instance: int = 0,
+    size=(320, 256),
+    fps: float = 30.0,
+) -> dict[str, Path]:
     """Render one clip exactly as ``generate`` would (same seeds) and its contact sheet."""
     from aqua_sim.dataset_plan import check_int, check_size, plan_jobs, resolve_inputs
     from aqua_sim.dataset_worker import make_renderer, render_clip
@@ -266,19 +308,31 @@ def preview_clip(message: str, *, condition: str | None = None, out_dir: str | o
     seed = check_int("seed", seed, 0, 2**63 - 1)
     fps = float(video.frame_rate(float(fps)))
     all_gestures, gestures, conditions = resolve_inputs(
-        [message], [condition] if condition else None, 0, seed)
-    job = plan_jobs(gestures, conditions[:1], instances=instance + 1, seed=seed,
-                    num_classes=len(all_gestures))[instance]
+        [message], [condition] if condition else None, 0, seed
+    )
+    job = plan_jobs(
+        gestures, conditions[:1], instances=instance + 1, seed=seed, num_classes=len(all_gestures)
+    )[instance]
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    paths = {"video": out_dir / f"{job.clip_id}.mp4",
-             "ground_truth": out_dir / f"{job.clip_id}.npz",
-             "sheet": out_dir / f"{job.clip_id}.png"}
-    renderer = make_renderer(conditions[0], width=width, height=height, layers=(),
-                             seed=job.scene_seed)
+    paths = {
+        "video": out_dir / f"{job.clip_id}.mp4",
+        "ground_truth": out_dir / f"{job.clip_id}.npz",
+        "sheet": out_dir / f"{job.clip_id}.png",
+    }
+    renderer = make_renderer(
+        conditions[0], width=width, height=height, layers=(), seed=job.scene_seed
+    )
     try:
-        render_clip(job, gestures[0], conditions[0], renderer, fps=fps,
-                    video_path=paths["video"], ground_truth_path=paths["ground_truth"])
+        render_clip(
+            job,
+            gestures[0],
+            conditions[0],
+            renderer,
+            fps=fps,
+            video_path=paths["video"],
+            ground_truth_path=paths["ground_truth"],
+        )
     finally:
         renderer.close()
     frames = video.read_frames(paths["video"])

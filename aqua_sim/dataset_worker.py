@@ -41,8 +41,11 @@ def truncate(traj, max_frames: int):
     """The first ``max_frames`` frames of a trajectory (a cut gesture; for quick test clips)."""
     if traj.num_frames <= max_frames:
         return traj
-    arrays = {f.name: getattr(traj, f.name)[:max_frames] for f in dataclasses.fields(traj)
-              if isinstance(getattr(traj, f.name), np.ndarray)}
+    arrays = {
+        f.name: getattr(traj, f.name)[:max_frames]
+        for f in dataclasses.fields(traj)
+        if isinstance(getattr(traj, f.name), np.ndarray)
+    }
     t_last = float(traj.t_s[max_frames - 1])
     segments = tuple(s for s in traj.segments if s.t_end_s <= t_last + 1e-9)
     return dataclasses.replace(traj, **arrays, segments=segments)
@@ -53,13 +56,23 @@ def make_renderer(condition, *, width: int, height: int, layers: Sequence[str], 
     from aqua_sim.render import ClipRenderer  # imports MuJoCo with the GL back end chosen
 
     scene_rng = np.random.default_rng(np.random.SeedSequence(seed))
-    return ClipRenderer(condition, width=width, height=height, scene_rng=scene_rng,
-                        layers=frozenset(layers))
+    return ClipRenderer(
+        condition, width=width, height=height, scene_rng=scene_rng, layers=frozenset(layers)
+    )
 
 
-def render_clip(job: ClipJob, gesture, condition, renderer, *, fps: float, video_path: Path,
-                ground_truth_path: Path, layers_path: Path | None = None,
-                max_duration_s: float | None = None) -> ClipOutput:
+def render_clip(
+    job: ClipJob,
+    gesture,
+    condition,
+    renderer,
+    *,
+    fps: float,
+    video_path: Path,
+    ground_truth_path: Path,
+    layers_path: Path | None = None,
+    max_duration_s: float | None = None,
+) -> ClipOutput:
     """Simulate, render and write one clip; its files appear only once each is complete."""
     from aqua_sim.simulate import simulate_gesture
 
@@ -69,8 +82,14 @@ def render_clip(job: ClipJob, gesture, condition, renderer, *, fps: float, video
 
     # 2. Simulate the gesture in this condition's water.
     t0 = time.perf_counter()
-    traj = simulate_gesture(gesture, rng=sim_rng, water=condition.water, fps=fps, vary=True,
-                            start_pos_m=condition.start_pos_m)
+    traj = simulate_gesture(
+        gesture,
+        rng=sim_rng,
+        water=condition.water,
+        fps=fps,
+        vary=True,
+        start_pos_m=condition.start_pos_m,
+    )
     full_frames = traj.num_frames
     if max_duration_s is not None:
         traj = truncate(traj, max(1, math.floor(max_duration_s * fps + 1e-9)))
@@ -80,8 +99,9 @@ def render_clip(job: ClipJob, gesture, condition, renderer, *, fps: float, video
     camera_pos, camera_quat, boxes, depth, mask = [], [], [], [], []
     before = dict(getattr(renderer, "stage_seconds", {}))
     t_render = time.perf_counter()
-    with video.VideoWriter(video_path, width=renderer.width, height=renderer.height,
-                           fps=fps) as writer:
+    with video.VideoWriter(
+        video_path, width=renderer.width, height=renderer.height, fps=fps
+    ) as writer:
         for frame in renderer.render_clip(traj, rng=render_rng):
             t_enc = time.perf_counter()
             writer.write(frame.rgb)
@@ -95,28 +115,39 @@ def render_clip(job: ClipJob, gesture, condition, renderer, *, fps: float, video
                 depth.append(frame.depth_m)
                 mask.append(frame.mask)
         if writer.num_frames != traj.num_frames:
-            raise RuntimeError(f"renderer gave {writer.num_frames} frames for a trajectory of "
-                               f"{traj.num_frames}")
+            raise RuntimeError(
+                f"renderer gave {writer.num_frames} frames for a trajectory of {traj.num_frames}"
+            )
         t_write = time.perf_counter()
         # 4. Ground truth and layers, complete before the video gets its name.
         truth = {key: np.asarray(value) for key, value in traj.ground_truth().items()}
-        truth.update(camera_pos=np.asarray(camera_pos, float),
-                     camera_quat=np.asarray(camera_quat, float),
-                     bbox_xyxy=np.asarray(boxes, float))
+        truth.update(
+            camera_pos=np.asarray(camera_pos, float),
+            camera_quat=np.asarray(camera_quat, float),
+            bbox_xyxy=np.asarray(boxes, float),
+        )
         files.write_npz(ground_truth_path, truth)
         if layers_path is not None:
-            files.write_npz(layers_path, files.encode_layers(
-                depth if depth and depth[0] is not None else None,
-                mask if mask and mask[0] is not None else None))
+            files.write_npz(
+                layers_path,
+                files.encode_layers(
+                    depth if depth and depth[0] is not None else None,
+                    mask if mask and mask[0] is not None else None,
+                ),
+            )
         timings["writing"] += time.perf_counter() - t_write
     # The renderer's generator does GL and the underwater image formation; it times the latter.
     in_renderer = time.perf_counter() - t_render - timings["encoding"] - timings["writing"]
     after = getattr(renderer, "stage_seconds", {})
     timings["image_formation"] = after.get("optics", 0.0) - before.get("optics", 0.0)
     timings["rendering"] = in_renderer - timings["image_formation"]
-    return ClipOutput(frames=writer.num_frames, full_frames=full_frames,
-                      variation=jsonable(traj.info.get("variation", {})),
-                      sim_warnings=int(traj.info.get("warnings", 0)), timings_s=timings)
+    return ClipOutput(
+        frames=writer.num_frames,
+        full_frames=full_frames,
+        variation=jsonable(traj.info.get("variation", {})),
+        sim_warnings=int(traj.info.get("warnings", 0)),
+        timings_s=timings,
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -133,13 +164,16 @@ class ClipSettings:
 
 def paths_for(out_dir: Path, job: ClipJob, layers: bool) -> tuple[Path, Path, Path | None]:
     """Video, ground truth and (with layers) layers file of a clip."""
-    return (out_dir / job.split / job.file_name,
-            out_dir / "ground_truth" / f"{job.clip_id}.npz",
-            out_dir / "layers" / f"{job.clip_id}.npz" if layers else None)
+    return (
+        out_dir / job.split / job.file_name,
+        out_dir / "ground_truth" / f"{job.clip_id}.npz",
+        out_dir / "layers" / f"{job.clip_id}.npz" if layers else None,
+    )
 
 
-def clip_record(job: ClipJob, condition, output: ClipOutput, settings: ClipSettings,
-                master_seed: int) -> dict:
+def clip_record(
+    job: ClipJob, condition, output: ClipOutput, settings: ClipSettings, master_seed: int
+) -> dict:
     """The clip's ``metadata.jsonl`` line (paths relative to the split folder)."""
     record = {
         "file_name": job.file_name,
@@ -183,8 +217,9 @@ class ClipHandler:
         t0 = time.perf_counter()
         if self.renderer_condition != condition.id:
             self.close()
-            self.renderer = make_renderer(condition, width=s.width, height=s.height,
-                                          layers=s.layers, seed=job.scene_seed)
+            self.renderer = make_renderer(
+                condition, width=s.width, height=s.height, layers=s.layers, seed=job.scene_seed
+            )
             self.renderer_condition = condition.id
         setup_s = time.perf_counter() - t0
         video_path, truth_path, layers_path = paths_for(Path(s.out_dir), job, bool(s.layers))
@@ -192,15 +227,25 @@ class ClipHandler:
         truth_path.parent.mkdir(parents=True, exist_ok=True)
         if layers_path is not None:
             layers_path.parent.mkdir(parents=True, exist_ok=True)
-        output = render_clip(job, gesture, condition, self.renderer, fps=s.fps,
-                             video_path=video_path, ground_truth_path=truth_path,
-                             layers_path=layers_path, max_duration_s=s.max_duration_s)
+        output = render_clip(
+            job,
+            gesture,
+            condition,
+            self.renderer,
+            fps=s.fps,
+            video_path=video_path,
+            ground_truth_path=truth_path,
+            layers_path=layers_path,
+            max_duration_s=s.max_duration_s,
+        )
         timings = dict(output.timings_s, setup=setup_s)
-        return {"record": clip_record(job, condition, output, s, master_seed),
-                "frames": output.frames, "timings_s": timings}
+        return {
+            "record": clip_record(job, condition, output, s, master_seed),
+            "frames": output.frames,
+            "timings_s": timings,
+        }
 
     def close(self) -> None:
         if self.renderer is not None:
             self.renderer.close()
         self.renderer, self.renderer_condition = None, None
-

@@ -29,7 +29,13 @@ MOVE_RAMP = 0.5  # default ramp fraction of other segments (a smooth bell-shaped
 _SEGMENT_KEYS = (*AXES, *(f"{a}_rate" for a in AXES), "duration", "surge", "heave", "ramp", "note")
 _BLOCK_KEYS = ("repeat", "segments", "note")
 _GESTURE_KEYS = (
-    "name", "index", "type", "description", "paper_duration_s", "depth_hold", "segments",
+    "name",
+    "index",
+    "type",
+    "description",
+    "paper_duration_s",
+    "depth_hold",
+    "segments",
 )
 
 
@@ -212,9 +218,7 @@ def vary(segments: tuple[Segment, ...], variation: Variation) -> tuple[Segment, 
     """Applies tempo and amplitude; whole turns keep their count (they are the message)."""
     out = []
     for s in segments:
-        rotation = tuple(
-            r if _whole_turns(r) else r * variation.amplitude for r in s.rotation_rad
-        )
+        rotation = tuple(r if _whole_turns(r) else r * variation.amplitude for r in s.rotation_rad)
         out.append(
             dataclasses.replace(
                 s, duration_s=s.duration_s * variation.time_scale, rotation_rad=rotation

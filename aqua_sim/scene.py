@@ -268,6 +268,7 @@ def object_mesh(kind: str, size_m: float, rng: np.random.Generator) -> trimesh.T
 
 # ------------------------------------------------------------------ the robot, for rendering
 
+
 def robot_spec() -> mujoco.MjSpec:
     """The robot from aqua.xml, ready to attach into an arena."""
     return mujoco.MjSpec.from_file(str(AQUA_XML))

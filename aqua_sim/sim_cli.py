@@ -19,15 +19,31 @@ def register(sub: argparse._SubParsersAction) -> None:
             "misses its angles by more than --tolerance-deg."
         ),
     )
-    p.add_argument("gestures", nargs="*", metavar="MESSAGE",
-                   help="gesture ids (file stems in gestures/); default: all")
-    p.add_argument("--seed", type=int, default=None,
-                   help="draw a varied instance from this seed (default: the nominal config)")
+    p.add_argument(
+        "gestures",
+        nargs="*",
+        metavar="MESSAGE",
+        help="gesture ids (file stems in gestures/); default: all",
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="draw a varied instance from this seed (default: the nominal config)",
+    )
     p.add_argument("--fps", type=float, default=30.0, help="trajectory sample rate (default 30)")
-    p.add_argument("--tolerance-deg", type=float, default=5.0,
-                   help="orientation error allowed at a segment end (default 5)")
-    p.add_argument("--save", metavar="FILE.npz", default=None,
-                   help="save the trajectory of a single gesture as .npz")
+    p.add_argument(
+        "--tolerance-deg",
+        type=float,
+        default=5.0,
+        help="orientation error allowed at a segment end (default 5)",
+    )
+    p.add_argument(
+        "--save",
+        metavar="FILE.npz",
+        default=None,
+        help="save the trajectory of a single gesture as .npz",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON line per gesture")
     p.set_defaults(handler=run)
 
@@ -43,12 +59,14 @@ def gesture_summary(gesture, traj) -> dict:
             zip(r.commanded_rotation_rad, r.accumulated_rotation_rad, strict=True)
         ):
             if abs(cmd) >= 2 * math.pi - 1e-9:
-                spins.append({
-                    "segment": r.index,
-                    "axis": ("roll", "pitch", "yaw")[axis],
-                    "commanded_deg": math.degrees(cmd),
-                    "achieved_deg": math.degrees(acc),
-                })
+                spins.append(
+                    {
+                        "segment": r.index,
+                        "axis": ("roll", "pitch", "yaw")[axis],
+                        "commanded_deg": math.degrees(cmd),
+                        "achieved_deg": math.degrees(acc),
+                    }
+                )
     paper = gesture.paper_duration_s
     return {
         "gesture": gesture.id,
@@ -79,8 +97,10 @@ def run(args: argparse.Namespace) -> int:
         return 2
     failed = False
     if not args.json:
-        print(f"{'gesture':22s} {'worst err':>9s} {'duration':>8s} {'paper':>6s} {'d.err':>6s}"
-              f"  spins (commanded -> achieved)")
+        print(
+            f"{'gesture':22s} {'worst err':>9s} {'duration':>8s} {'paper':>6s} {'d.err':>6s}"
+            f"  spins (commanded -> achieved)"
+        )
     for gesture in chosen:
         rng = None if args.seed is None else np.random.default_rng(args.seed)
         traj = simulate_gesture(gesture, rng=rng, vary=args.seed is not None, fps=args.fps)
@@ -89,12 +109,16 @@ def run(args: argparse.Namespace) -> int:
         if args.json:
             print(json.dumps(summary))
         else:
-            spins = ", ".join(f"{s['axis']} {s['commanded_deg']:.0f} -> {s['achieved_deg']:.1f}"
-                              for s in summary["spins"])
+            spins = ", ".join(
+                f"{s['axis']} {s['commanded_deg']:.0f} -> {s['achieved_deg']:.1f}"
+                for s in summary["spins"]
+            )
             paper = summary["paper_duration_s"] or float("nan")
             d_err = summary["duration_error_pct"] or 0.0
-            print(f"{gesture.id:22s} {summary['worst_error_deg']:7.2f} deg {traj.duration_s:7.2f}s "
-                  f"{paper:6.2f} {d_err:+5.1f}%  {spins}")
+            print(
+                f"{gesture.id:22s} {summary['worst_error_deg']:7.2f} deg {traj.duration_s:7.2f}s "
+                f"{paper:6.2f} {d_err:+5.1f}%  {spins}"
+            )
         if args.save:
             np.savez_compressed(args.save, **traj.ground_truth(), qpos=traj.qpos)
     return 1 if failed else 0

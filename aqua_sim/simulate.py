@@ -284,8 +284,12 @@ def simulate_gesture(
         R = rotations.to_matrix(quat)
         preview = schedule.at(min(t + config.feedforward_preview_s, schedule.duration_s))
         torque = attitude.update(
-            quat, s.ang_vel_body(d), setpoint.quat, setpoint.body_rate_rad_s,
-            preview.body_acc_rad_s2, clocks.control_dt_s,
+            quat,
+            s.ang_vel_body(d),
+            setpoint.quat,
+            setpoint.body_rate_rad_s,
+            preview.body_acc_rad_s2,
+            clocks.control_dt_s,
         )
         # Surge along the body x axis; heave along the world vertical, projected on the body's
         # x-z plane (the sway part cannot be produced).
@@ -307,8 +311,9 @@ def simulate_gesture(
         for _ in range(clocks.substeps_per_control):
             d.ctrl[s.hip_act_ids] = flippers.hinge_targets(sim.t_s)
             sim.step()
-            _accumulate(accumulated, rotations.to_matrix(s.quat(d)), s.ang_vel_body(d),
-                        clocks.physics_dt_s)
+            _accumulate(
+                accumulated, rotations.to_matrix(s.quat(d)), s.ang_vel_body(d), clocks.physics_dt_s
+            )
 
     info = {
         "gesture": gesture.id,

@@ -72,8 +72,16 @@ class VideoWriter:
     leaving it with an exception deletes the partial file and leaves ``path`` untouched.
     """
 
-    def __init__(self, path: str | os.PathLike, *, width: int, height: int, fps: float,
-                 crf: int = CRF, preset: str = PRESET):
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        *,
+        width: int,
+        height: int,
+        fps: float,
+        crf: int = CRF,
+        preset: str = PRESET,
+    ):
         if width <= 0 or height <= 0 or width % 2 or height % 2:
             raise ValueError(f"video size {width}x{height}: H.264 yuv420p needs even sides > 0")
         self.path = Path(path)
@@ -87,8 +95,12 @@ class VideoWriter:
         cc = stream.codec_context
         cc.color_primaries = cc.color_trc = cc.colorspace = _AVCOL_SMPTE170M
         cc.color_range = _AVCOL_RANGE_MPEG
-        stream.options = {"preset": preset, "crf": str(crf), "threads": "1",
-                          "x264-params": X264_PARAMS}
+        stream.options = {
+            "preset": preset,
+            "crf": str(crf),
+            "threads": "1",
+            "x264-params": X264_PARAMS,
+        }
         self._stream = stream
         self._done = False
 

@@ -40,8 +40,9 @@ class RenderOnly:
         job, condition, traj = payload
         if self.condition != condition.id:
             self.close()
-            self.renderer = make_renderer(condition, width=self.size[0], height=self.size[1],
-                                          layers=(), seed=job.scene_seed)
+            self.renderer = make_renderer(
+                condition, width=self.size[0], height=self.size[1], layers=(), seed=job.scene_seed
+            )
             self.condition = condition.id
         _, render_rng = clip_generators(job.seed)
         optics_before = self.renderer.stage_seconds["optics"]
@@ -74,8 +75,14 @@ def end_to_end(messages, conditions, workers, size, env=None):
     try:
         with tempfile.TemporaryDirectory(prefix="bench_generate_") as out:
             t0 = time.perf_counter()
-            report = generate_dataset(out, gestures=messages, conditions=conditions,
-                                      workers=workers, size=size, progress=False)
+            report = generate_dataset(
+                out,
+                gestures=messages,
+                conditions=conditions,
+                workers=workers,
+                size=size,
+                progress=False,
+            )
             wall = time.perf_counter() - t0
     finally:
         for k, v in saved.items():
@@ -99,20 +106,27 @@ def render_only(messages, conditions, workers, size):
 
     gestures, all_conditions = load_gestures(), load_conditions()
     chosen = [all_conditions[c] for c in conditions]
-    jobs = plan_jobs([gestures[m] for m in messages], chosen, instances=1, seed=0,
-                     num_classes=len(gestures))
+    jobs = plan_jobs(
+        [gestures[m] for m in messages], chosen, instances=1, seed=0, num_classes=len(gestures)
+    )
     tasks = []
     for job in jobs:  # the same trajectories generate makes, simulated before the clock starts
         condition = all_conditions[job.condition_id]
         sim_rng, _ = clip_generators(job.seed)
-        traj = simulate_gesture(gestures[job.gesture_id], rng=sim_rng, water=condition.water,
-                                fps=30.0, start_pos_m=condition.start_pos_m)
+        traj = simulate_gesture(
+            gestures[job.gesture_id],
+            rng=sim_rng,
+            water=condition.water,
+            fps=30.0,
+            start_pos_m=condition.start_pos_m,
+        )
         tasks.append(Task(job.clip_id, job.condition_id, (job, condition, traj)))
     env = {"LP_NUM_THREADS": "1"} if workers > 1 and "LP_NUM_THREADS" not in os.environ else {}
     t0 = time.perf_counter()
     frames, busy, formation = 0, 0.0, 0.0
-    for result in run_tasks(tasks, handler_factory=functools.partial(RenderOnly, size),
-                            workers=workers, env=env):
+    for result in run_tasks(
+        tasks, handler_factory=functools.partial(RenderOnly, size), workers=workers, env=env
+    ):
         if not result.ok:
             sys.exit(f"render-only failed: {result.error}\n{result.detail}")
         frames += result.value[0]
@@ -134,19 +148,34 @@ def dataset_frames() -> int:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--per-family", type=int, default=1,
-                        help="conditions per family in the workload (default 1)")
+    parser.add_argument(
+        "--per-family",
+        type=int,
+        default=1,
+        help="conditions per family in the workload (default 1)",
+    )
     parser.add_argument("--size", default="320x256")
-    parser.add_argument("--messages", default=",".join(MESSAGES),
-                        help=f"comma-separated message ids (default {','.join(MESSAGES)})")
+    parser.add_argument(
+        "--messages",
+        default=",".join(MESSAGES),
+        help=f"comma-separated message ids (default {','.join(MESSAGES)})",
+    )
     args = parser.parse_args()
     size = tuple(int(v) for v in args.size.split("x"))
     messages, conditions = workload(args.per_family, args.messages.split(","))
-    print(f"workload: {len(messages)} messages x {len(conditions)} conditions "
-          f"({', '.join(conditions)}), {size[0]}x{size[1]} at 30 fps; "
-          f"load before: {os.getloadavg()[0]:.2f}")
-    runs = {"e2e_2": [], "e2e_1": [], "e2e_1_lp1": [], "render_2": [], "render_core": [],
-            "optics_share": []}
+    print(
+        f"workload: {len(messages)} messages x {len(conditions)} conditions "
+        f"({', '.join(conditions)}), {size[0]}x{size[1]} at 30 fps; "
+        f"load before: {os.getloadavg()[0]:.2f}"
+    )
+    runs = {
+        "e2e_2": [],
+        "e2e_1": [],
+        "e2e_1_lp1": [],
+        "render_2": [],
+        "render_core": [],
+        "optics_share": [],
+    }
     stages: dict[str, float] = {}
     frames = 0
     for repeat in range(args.repeats):
@@ -156,44 +185,66 @@ def main() -> None:
         for k, v in report.stage_s.items():
             stages[k] = stages.get(k, 0.0) + v
         runs["e2e_1"].append(end_to_end(messages, conditions, 1, size)[0])
-        runs["e2e_1_lp1"].append(end_to_end(messages, conditions, 1, size,
-                                            env={"LP_NUM_THREADS": "1"})[0])
+        runs["e2e_1_lp1"].append(
+            end_to_end(messages, conditions, 1, size, env={"LP_NUM_THREADS": "1"})[0]
+        )
         wall_fps, core_fps, optics_share = render_only(messages, conditions, 2, size)
         runs["render_2"].append(wall_fps)
         runs["render_core"].append(core_fps)
         runs["optics_share"].append(optics_share)
-        print(f"  run {repeat + 1}: end-to-end 2 workers {fps2:.1f}, 1 worker "
-              f"{runs['e2e_1'][-1]:.1f} (LP_NUM_THREADS=1: {runs['e2e_1_lp1'][-1]:.1f}), "
-              f"render-only 2 workers {wall_fps:.1f} frames/s; load {os.getloadavg()[0]:.2f}")
+        print(
+            f"  run {repeat + 1}: end-to-end 2 workers {fps2:.1f}, 1 worker "
+            f"{runs['e2e_1'][-1]:.1f} (LP_NUM_THREADS=1: {runs['e2e_1_lp1'][-1]:.1f}), "
+            f"render-only 2 workers {wall_fps:.1f} frames/s; load {os.getloadavg()[0]:.2f}"
+        )
     med = {k: statistics.median(v) for k, v in runs.items()}
     # Ratios within a round (the configurations of a round run back to back), then the median:
     # less exposed to other jobs' load moving between rounds than a ratio of medians.
-    round_ratio = statistics.median(a / b for a, b in zip(runs["e2e_2"], runs["render_2"],
-                                                          strict=True))
-    round_speedup = statistics.median(a / b for a, b in zip(runs["e2e_2"], runs["e2e_1"],
-                                                            strict=True))
-    round_speedup_lp1 = statistics.median(a / b for a, b in zip(runs["e2e_2"], runs["e2e_1_lp1"],
-                                                                strict=True))
+    round_ratio = statistics.median(
+        a / b for a, b in zip(runs["e2e_2"], runs["render_2"], strict=True)
+    )
+    round_speedup = statistics.median(
+        a / b for a, b in zip(runs["e2e_2"], runs["e2e_1"], strict=True)
+    )
+    round_speedup_lp1 = statistics.median(
+        a / b for a, b in zip(runs["e2e_2"], runs["e2e_1_lp1"], strict=True)
+    )
     busy = sum(stages.values())
     total = dataset_frames()
     print(f"\nclips: {len(messages) * len(conditions)}, frames per run: {frames}")
     print(f"end-to-end, 2 workers:      {med['e2e_2']:7.1f} frames/s")
-    print(f"end-to-end, 1 worker:       {med['e2e_1']:7.1f} frames/s "
-          f"(with LP_NUM_THREADS=1: {med['e2e_1_lp1']:.1f})")
-    print(f"render-only, 2 workers:     {med['render_2']:7.1f} frames/s "
-          f"(per busy worker: {med['render_core']:.1f})")
+    print(
+        f"end-to-end, 1 worker:       {med['e2e_1']:7.1f} frames/s "
+        f"(with LP_NUM_THREADS=1: {med['e2e_1_lp1']:.1f})"
+    )
+    print(
+        f"render-only, 2 workers:     {med['render_2']:7.1f} frames/s "
+        f"(per busy worker: {med['render_core']:.1f})"
+    )
     print(f"end-to-end / render-only:   {100 * round_ratio:7.1f} % (median of per-round ratios)")
-    print(f"2 workers / 1 worker:       {round_speedup:7.2f}x "
-          f"(vs 1 worker with LP_NUM_THREADS=1: {round_speedup_lp1:.2f}x; per-round medians)")
-    print("worker time, end-to-end with 2 workers: " + ", ".join(
-        f"{k.replace('_', ' ')} {100 * v / busy:.1f}%" for k, v in stages.items() if busy))
-    print(f"image formation in the render-only runs: {100 * med['optics_share']:.0f}% of "
-          "the renderer's time")
+    print(
+        f"2 workers / 1 worker:       {round_speedup:7.2f}x "
+        f"(vs 1 worker with LP_NUM_THREADS=1: {round_speedup_lp1:.2f}x; per-round medians)"
+    )
+    print(
+        "worker time, end-to-end with 2 workers: "
+        + ", ".join(
+            f"{k.replace('_', ' ')} {100 * v / busy:.1f}%" for k, v in stages.items() if busy
+        )
+    )
+    print(
+        f"image formation in the render-only runs: {100 * med['optics_share']:.0f}% of "
+        "the renderer's time"
+    )
     renderer = sum(stages.get(k, 0.0) for k in ("setup", "rendering", "image_formation"))
-    print(f"end-to-end / render-only from worker time (setup + rendering + image formation over "
-          f"all stages; robust to outside load): {100 * renderer / busy:.1f} %")
-    print(f"default dataset: {total} frames -> {total / med['e2e_2'] / 60:.1f} min projected "
-          "at the 2-worker end-to-end rate")
+    print(
+        f"end-to-end / render-only from worker time (setup + rendering + image formation over "
+        f"all stages; robust to outside load): {100 * renderer / busy:.1f} %"
+    )
+    print(
+        f"default dataset: {total} frames -> {total / med['e2e_2'] / 60:.1f} min projected "
+        "at the 2-worker end-to-end rate"
+    )
     print(f"load after: {os.getloadavg()[0]:.2f}")
 
 

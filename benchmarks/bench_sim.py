@@ -23,8 +23,10 @@ def main():
     parser.add_argument("--fps", type=float, default=30.0)
     args = parser.parse_args()
 
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"load average {os.getloadavg()[0]:.2f} at start")
+    print(
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"load average {os.getloadavg()[0]:.2f} at start"
+    )
     gestures = load_gestures()
     total_wall, total_sim, total_frames, total_steps = 0.0, 0.0, 0, 0
     print(f"{'gesture':22s} {'wall s':>7s} {'x real':>7s} {'steps/s':>9s} {'frames/s':>9s}")
@@ -42,10 +44,14 @@ def main():
         total_sim += traj.duration_s
         total_frames += traj.num_frames
         total_steps += steps
-        print(f"{g.id:22s} {wall:7.3f} {traj.duration_s / wall:7.1f} {steps / wall:9.0f} "
-              f"{traj.num_frames / wall:9.0f}")
-    print(f"{'all 15 (one condition)':22s} {total_wall:7.3f} {total_sim / total_wall:7.1f} "
-          f"{total_steps / total_wall:9.0f} {total_frames / total_wall:9.0f}")
+        print(
+            f"{g.id:22s} {wall:7.3f} {traj.duration_s / wall:7.1f} {steps / wall:9.0f} "
+            f"{traj.num_frames / wall:9.0f}"
+        )
+    print(
+        f"{'all 15 (one condition)':22s} {total_wall:7.3f} {total_sim / total_wall:7.1f} "
+        f"{total_steps / total_wall:9.0f} {total_frames / total_wall:9.0f}"
+    )
     print(f"load average {os.getloadavg()[0]:.2f} at end")
 
 

@@ -44,16 +44,20 @@ def main():
         frames = video.read_frames(args.data / split / record["file_name"])
         tile = frames[int(args.at * (len(frames) - 1))].copy()
         label = f"{record['condition']} ({split})"
-        cv2.putText(tile, label, (5, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (255, 255, 255), 1,
-                    cv2.LINE_AA)
+        cv2.putText(
+            tile, label, (5, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.42, (255, 255, 255), 1, cv2.LINE_AA
+        )
         tiles.append(tile)
     columns = 4
     while len(tiles) % columns:
         tiles.append(np.zeros_like(tiles[0]))
     rows = [np.hstack(tiles[i : i + columns]) for i in range(0, len(tiles), columns)]
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    cv2.imwrite(str(args.out), cv2.cvtColor(np.vstack(rows), cv2.COLOR_RGB2BGR),
-                [cv2.IMWRITE_JPEG_QUALITY, 88])
+    cv2.imwrite(
+        str(args.out),
+        cv2.cvtColor(np.vstack(rows), cv2.COLOR_RGB2BGR),
+        [cv2.IMWRITE_JPEG_QUALITY, 88],
+    )
     print(f"{args.out}: {len(chosen)} conditions")
 
 

@@ -12,8 +12,17 @@ AQUA = robot.AQUA_DIR
 
 
 def test_folder_has_the_menagerie_contract():
-    for name in ("aqua.xml", "scene.xml", "README.md", "LICENSE", "CHANGELOG.md",
-                 "make_meshes.py", "meshes/hull.stl", "meshes/dome.stl", "meshes/flipper.stl"):
+    for name in (
+        "aqua.xml",
+        "scene.xml",
+        "README.md",
+        "LICENSE",
+        "CHANGELOG.md",
+        "make_meshes.py",
+        "meshes/hull.stl",
+        "meshes/dome.stl",
+        "meshes/flipper.stl",
+    ):
         assert (AQUA / name).is_file(), name
 
 

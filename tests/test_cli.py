@@ -22,34 +22,58 @@ def _run(capsys, *argv):
 
 
 def test_generate_py_without_a_subcommand_is_generate():
-    out = subprocess.run([sys.executable, str(REPO / "generate.py"), "--help"], cwd=REPO,
-                         capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, str(REPO / "generate.py"), "--help"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     assert out.startswith("usage: aqua-sim generate")
-    for flag in ("--out", "--gestures", "--conditions", "--random-conditions", "--instances",
-                 "--seed", "--workers", "--size", "--fps", "--layers", "--overwrite"):
+    for flag in (
+        "--out",
+        "--gestures",
+        "--conditions",
+        "--random-conditions",
+        "--instances",
+        "--seed",
+        "--workers",
+        "--size",
+        "--fps",
+        "--layers",
+        "--overwrite",
+    ):
         assert flag in out
     assert "./data" in out and "320x256" in out and "resum" in out
 
 
 def test_generate_py_routes_subcommands():
-    result = subprocess.run([sys.executable, str(REPO / "generate.py"), "validate", "--help"],
-                            cwd=REPO, capture_output=True, text=True, check=True)
+    result = subprocess.run(
+        [sys.executable, str(REPO / "generate.py"), "validate", "--help"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert result.stdout.startswith("usage: aqua-sim validate")
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["--size", "321x256"], "argument --size: size 321x256: width must be an even number"),
-    (["--size", "big"], "expected WIDTHxHEIGHT"),
-    (["--size", "320x0"], "height must be an even number"),
-    (["--fps", "0"], "argument --fps: 0: frames per second must be in (0, 240]"),
-    (["--fps", "fast"], "'fast' is not a number"),
-    (["--workers", "-1"], "argument --workers: -1 must be from 0 to 512"),
-    (["--instances", "0"], "argument --instances: 0 must be from 1 to 1000"),
-    (["--seed", "x"], "argument --seed: 'x' is not an integer"),
-    (["--layers", "depth,normals"], "unknown layer(s) normals; valid: depth, mask"),
-    (["--gestures", ","], "expected a comma-separated list"),
-    (["--bogus"], "unrecognized arguments: --bogus"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--size", "321x256"], "argument --size: size 321x256: width must be an even number"),
+        (["--size", "big"], "expected WIDTHxHEIGHT"),
+        (["--size", "320x0"], "height must be an even number"),
+        (["--fps", "0"], "argument --fps: 0: frames per second must be in (0, 240]"),
+        (["--fps", "fast"], "'fast' is not a number"),
+        (["--workers", "-1"], "argument --workers: -1 must be from 0 to 512"),
+        (["--instances", "0"], "argument --instances: 0 must be from 1 to 1000"),
+        (["--seed", "x"], "argument --seed: 'x' is not an integer"),
+        (["--layers", "depth,normals"], "unknown layer(s) normals; valid: depth, mask"),
+        (["--gestures", ","], "expected a comma-separated list"),
+        (["--bogus"], "unrecognized arguments: --bogus"),
+    ],
+)
 def test_bad_flags_are_refused(capsys, tmp_path, argv, message):
     code, _, err = _run(capsys, "generate", "--out", str(tmp_path / "o"), *argv)
     assert code == 2
@@ -58,8 +82,9 @@ def test_bad_flags_are_refused(capsys, tmp_path, argv, message):
 
 
 def test_an_unknown_message_lists_the_valid_ones(capsys, tmp_path):
-    code, _, err = _run(capsys, "generate", "--out", str(tmp_path / "o"),
-                        "--gestures", "battery_low,batery_low")
+    code, _, err = _run(
+        capsys, "generate", "--out", str(tmp_path / "o"), "--gestures", "battery_low,batery_low"
+    )
     assert code == 2
     assert "unknown message(s) batery_low; valid: " in err
     assert "battery_low" in err.split("valid:")[1] and "u_turn" in err
@@ -69,8 +94,9 @@ def test_an_unknown_message_lists_the_valid_ones(capsys, tmp_path):
 def test_an_unknown_condition_lists_the_valid_ones(capsys, tmp_path):
     from aqua_sim.conditions import load_conditions
 
-    code, _, err = _run(capsys, "generate", "--out", str(tmp_path / "o"),
-                        "--conditions", "no_such_water")
+    code, _, err = _run(
+        capsys, "generate", "--out", str(tmp_path / "o"), "--conditions", "no_such_water"
+    )
     assert code == 2
     assert "unknown condition(s) no_such_water; valid: " in err
     for cid in load_conditions():

@@ -91,8 +91,16 @@ def test_depth_controller_holds_a_toy_buoyant_body():
     assert z == pytest.approx(-2.5, abs=0.01) and abs(vz) < 0.005
 
 
-HIPS = np.array([[0.254, 0.15, 0], [0, 0.15, 0], [-0.254, 0.15, 0],
-                 [0.254, -0.15, 0], [0, -0.15, 0], [-0.254, -0.15, 0]])
+HIPS = np.array(
+    [
+        [0.254, 0.15, 0],
+        [0, 0.15, 0],
+        [-0.254, 0.15, 0],
+        [0.254, -0.15, 0],
+        [0, -0.15, 0],
+        [-0.254, -0.15, 0],
+    ]
+)
 
 
 def test_allocation_reproduces_a_feasible_wrench():

@@ -42,14 +42,21 @@ CONDITIONS = [_C("pool_tiles", "train"), _C("ocean_murky", "test")]
 
 def test_clip_seeds_are_stable_and_distinct():
     # Fixed across processes and Python versions: no salted hash() anywhere.
-    script = ("from aqua_sim.dataset import clip_seed;"
-              "print(clip_seed(0, 'battery_low', 'pool_tiles', 0))")
+    script = (
+        "from aqua_sim.dataset import clip_seed;print(clip_seed(0, 'battery_low', 'pool_tiles', 0))"
+    )
     env = dict(os.environ, PYTHONHASHSEED="123")
-    other = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
-                           text=True, check=True).stdout.strip()
+    other = subprocess.run(
+        [sys.executable, "-c", script], env=env, capture_output=True, text=True, check=True
+    ).stdout.strip()
     assert int(other) == dataset.clip_seed(0, "battery_low", "pool_tiles", 0)
-    seeds = {dataset.clip_seed(s, g, c, k) for s in (0, 1) for g in ("a", "b")
-             for c in ("x", "y") for k in range(3)}
+    seeds = {
+        dataset.clip_seed(s, g, c, k)
+        for s in (0, 1)
+        for g in ("a", "b")
+        for c in ("x", "y")
+        for k in range(3)
+    }
     assert len(seeds) == 24
     assert all(0 <= s < 2**53 for s in seeds)
     assert dataset.scene_seed(0, "x") != dataset.scene_seed(1, "x")
@@ -67,18 +74,22 @@ def test_clip_generators_are_independent_streams():
 def test_plan_ids_folders_labels_and_order_independence():
     jobs = dataset.plan_jobs(GESTURES, CONDITIONS, instances=2, seed=7, num_classes=15)
     assert [j.clip_id for j in jobs] == [
-        "BATTERY_LOW__pool_tiles__00", "BATTERY_LOW__pool_tiles__01",
-        "BATTERY_LOW__ocean_murky__00", "BATTERY_LOW__ocean_murky__01",
-        "U_TURN__pool_tiles__00", "U_TURN__pool_tiles__01",
-        "U_TURN__ocean_murky__00", "U_TURN__ocean_murky__01"]
+        "BATTERY_LOW__pool_tiles__00",
+        "BATTERY_LOW__pool_tiles__01",
+        "BATTERY_LOW__ocean_murky__00",
+        "BATTERY_LOW__ocean_murky__01",
+        "U_TURN__pool_tiles__00",
+        "U_TURN__pool_tiles__01",
+        "U_TURN__ocean_murky__00",
+        "U_TURN__ocean_murky__01",
+    ]
     first = jobs[0]
     assert first.file_name == "01_BATTERY_LOW/BATTERY_LOW__pool_tiles__00.mp4"
     assert first.label_id == 0 and first.split == "train"
     assert jobs[-1].class_dir == "15_U_TURN" and jobs[-1].label_id == 14
     assert jobs[-1].split == "test"
     # A clip's seed does not depend on which other clips are planned, or in what order.
-    alone = dataset.plan_jobs(GESTURES[1:], CONDITIONS[::-1], instances=2, seed=7,
-                              num_classes=15)
+    alone = dataset.plan_jobs(GESTURES[1:], CONDITIONS[::-1], instances=2, seed=7, num_classes=15)
     by_id = {j.clip_id: j for j in jobs}
     assert all(by_id[j.clip_id] == j for j in alone)
     # The scene seed is per condition.
@@ -179,15 +190,23 @@ def _handler():
 
 
 def test_pool_runs_every_task_and_reports_failures_and_deaths():
-    tasks = [Task(f"t{i}", g, (g, v)) for i, (g, v) in enumerate(
-        [("a", 1), ("a", 2), ("b", "boom"), ("b", 3), ("a", "die"), ("c", 4), ("c", 5)])]
+    tasks = [
+        Task(f"t{i}", g, (g, v))
+        for i, (g, v) in enumerate(
+            [("a", 1), ("a", 2), ("b", "boom"), ("b", 3), ("a", "die"), ("c", 4), ("c", 5)]
+        )
+    ]
     results = {r.key: r for r in run_tasks(tasks, handler_factory=_handler(), workers=2)}
     assert set(results) == {t.key for t in tasks}
     assert [results[k].value["value"] for k in ("t0", "t1", "t3", "t5", "t6")] == [2, 4, 6, 8, 10]
     assert not results["t2"].ok and results["t2"].error == "ValueError: boom requested"
     assert "Traceback" in results["t2"].detail
-    assert not results["t4"].ok and "died" in results["t4"].error and "exit code 3" in \
-        results["t4"].error and "2 tries" in results["t4"].error  # retried once, died again
+    assert (
+        not results["t4"].ok
+        and "died" in results["t4"].error
+        and "exit code 3" in results["t4"].error
+        and "2 tries" in results["t4"].error
+    )  # retried once, died again
     # Workers stay with a group: a worker's history is contiguous runs of groups.
     for r in results.values():
         if r.ok:
@@ -197,30 +216,35 @@ def test_pool_runs_every_task_and_reports_failures_and_deaths():
 
 
 def test_pool_retries_a_task_whose_worker_crashed_once(tmp_path):
-    tasks = [Task("t0", "a", ("a", 1)), Task("t1", "a", ("a", ["crash-once", str(tmp_path / "m")])),
-             Task("t2", "a", ("a", 2)), Task("t3", "b", ("b", 3))]
+    tasks = [
+        Task("t0", "a", ("a", 1)),
+        Task("t1", "a", ("a", ["crash-once", str(tmp_path / "m")])),
+        Task("t2", "a", ("a", 2)),
+        Task("t3", "b", ("b", 3)),
+    ]
     results = {r.key: r for r in run_tasks(tasks, handler_factory=_handler(), workers=1)}
     assert all(r.ok for r in results.values()) and results["t1"].value == "survived"
     assert results["t1"].retried_after == "worker process died (signal 11)"
     assert [results[k].retried_after for k in ("t0", "t2", "t3")] == ["", "", ""]
     (tmp_path / "m").unlink()
-    once = list(run_tasks(tasks[1:2], handler_factory=_handler(), workers=1,
-                          retries_after_death=0))
+    once = list(run_tasks(tasks[1:2], handler_factory=_handler(), workers=1, retries_after_death=0))
     assert not once[0].ok and once[0].error == "worker process died (signal 11)"
 
 
 def test_pool_passes_the_environment_to_workers():
     tasks = [Task("x", "g", ("g", "env"))]
-    (result,) = run_tasks(tasks, handler_factory=_handler(), workers=1,
-                          env={"AQUA_SIM_TEST_ENV": "yes"})
+    (result,) = run_tasks(
+        tasks, handler_factory=_handler(), workers=1, env={"AQUA_SIM_TEST_ENV": "yes"}
+    )
     assert result.ok and result.value == "yes"
 
 
 def test_pool_stops_early_when_asked():
     tasks = [Task(f"t{i}", "g", ("g", i)) for i in range(6)]
     got = []
-    for r in run_tasks(tasks, handler_factory=_handler(), workers=1,
-                       should_stop=lambda: len(got) >= 2):
+    for r in run_tasks(
+        tasks, handler_factory=_handler(), workers=1, should_stop=lambda: len(got) >= 2
+    ):
         got.append(r)
     assert 2 <= len(got) < 6
 
@@ -228,18 +252,21 @@ def test_pool_stops_early_when_asked():
 # -- argument checks (no rendering) ----------------------------------------------------------
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    ({"size": (321, 256)}, "even"),
-    ({"size": (8, 8)}, "from 16"),
-    ({"fps": 0}, "fps"),
-    ({"fps": float("nan")}, "fps"),
-    ({"instances": 0}, "instances"),
-    ({"seed": -1}, "seed"),
-    ({"workers": 0}, "workers"),
-    ({"layers": ["normals"]}, "valid: depth, mask"),
-    ({"gestures": ["battery_lo"]}, "valid: .*battery_low"),
-    ({"max_duration_s": -1.0}, "max_duration_s"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"size": (321, 256)}, "even"),
+        ({"size": (8, 8)}, "from 16"),
+        ({"fps": 0}, "fps"),
+        ({"fps": float("nan")}, "fps"),
+        ({"instances": 0}, "instances"),
+        ({"seed": -1}, "seed"),
+        ({"workers": 0}, "workers"),
+        ({"layers": ["normals"]}, "valid: depth, mask"),
+        ({"gestures": ["battery_lo"]}, "valid: .*battery_low"),
+        ({"max_duration_s": -1.0}, "max_duration_s"),
+    ],
+)
 def test_bad_arguments_are_refused_before_anything_is_written(tmp_path, kwargs, message):
     out = tmp_path / "out"
     with pytest.raises(dataset.DatasetError, match=message):
@@ -257,8 +284,9 @@ def test_an_out_that_is_a_file_is_refused(tmp_path):
 def test_a_foreign_non_empty_out_is_refused(tmp_path):
     (tmp_path / "notes.txt").write_text("mine")
     with pytest.raises(dataset.DatasetError, match="not an aqua-sim dataset"):
-        dataset.generate_dataset(tmp_path, gestures=["battery_low"], progress=False,
-                                 conditions=[_tiny_conditions()[0]])
+        dataset.generate_dataset(
+            tmp_path, gestures=["battery_low"], progress=False, conditions=[_tiny_conditions()[0]]
+        )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
 
 
@@ -274,23 +302,33 @@ def _tiny_conditions():
 
 # -- end to end: a tiny dataset, really rendered ------------------------------------------------
 
-TINY = dict(gestures=["battery_low", "u_turn"], size=(64, 48), fps=15.0, max_duration_s=0.6,
-            layers=("depth", "mask"), seed=3)
+TINY = dict(
+    gestures=["battery_low", "u_turn"],
+    size=(64, 48),
+    fps=15.0,
+    max_duration_s=0.6,
+    layers=("depth", "mask"),
+    seed=3,
+)
 TINY_FRAMES = 9  # 0.6 s at 15 frames/s
 
 
 def _tree(root: Path) -> dict[str, bytes]:
     """Every file under ``root`` by relative path (the lock file is not part of a dataset)."""
-    return {p.relative_to(root).as_posix(): p.read_bytes() for p in sorted(root.rglob("*"))
-            if p.is_file() and p.name != files.LOCK_FILE}
+    return {
+        p.relative_to(root).as_posix(): p.read_bytes()
+        for p in sorted(root.rglob("*"))
+        if p.is_file() and p.name != files.LOCK_FILE
+    }
 
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     """An uninterrupted run with 2 workers: 2 messages x (1 train + 1 test condition)."""
     out = tmp_path_factory.mktemp("reference")
-    report = dataset.generate_dataset(out, conditions=_tiny_conditions(), workers=2,
-                                      progress=False, **TINY)
+    report = dataset.generate_dataset(
+        out, conditions=_tiny_conditions(), workers=2, progress=False, **TINY
+    )
     assert report.ok, report.summary()
     assert report.made == 4 and report.frames == 4 * TINY_FRAMES
     return out
@@ -310,8 +348,10 @@ def test_tiny_dataset_round_trips(reference):
     classes = (reference / "classInd.txt").read_text().splitlines()
     assert classes[0] == "1 BATTERY_LOW" and len(classes) == 15
     for split, condition in (("train", train_id), ("test", test_id)):
-        records = [json.loads(line) for line in
-                   (reference / split / "metadata.jsonl").read_text().splitlines()]
+        records = [
+            json.loads(line)
+            for line in (reference / split / "metadata.jsonl").read_text().splitlines()
+        ]
         assert [r["clip_id"] for r in records] == sorted(r["clip_id"] for r in records)
         assert {r["label"] for r in records} == {"BATTERY_LOW", "U_TURN"}
         annotations = (reference / "annotations" / f"{split}.txt").read_text().splitlines()
@@ -354,9 +394,12 @@ def test_killed_run_resumed_equals_uninterrupted(reference, tmp_path):
         "sys.argv[2]), **json.loads(sys.argv[3]))"
     )
     tiny = dict(TINY, size=list(TINY["size"]), layers=list(TINY["layers"]))
-    proc = subprocess.Popen([sys.executable, "-c", script, str(out),
-                             json.dumps(_tiny_conditions()), json.dumps(tiny)],
-                            cwd=REPO, start_new_session=True, stderr=subprocess.PIPE)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script, str(out), json.dumps(_tiny_conditions()), json.dumps(tiny)],
+        cwd=REPO,
+        start_new_session=True,
+        stderr=subprocess.PIPE,
+    )
     metadata = [out / "train" / "metadata.jsonl", out / "test" / "metadata.jsonl"]
     deadline = time.monotonic() + 240
     try:
@@ -377,24 +420,27 @@ def test_killed_run_resumed_equals_uninterrupted(reference, tmp_path):
     for npz in out.rglob("*.npz"):
         np.load(npz)["t" if npz.parent.name == "ground_truth" else "mask_bits"]
 
-    report = dataset.generate_dataset(out, conditions=_tiny_conditions(), workers=2,
-                                      progress=False, **TINY)
+    report = dataset.generate_dataset(
+        out, conditions=_tiny_conditions(), workers=2, progress=False, **TINY
+    )
     assert report.ok and report.already_done == listed and report.made == 4 - listed
     assert not list(out.rglob(".*.tmp"))
     assert _tree(out) == _tree(reference)
 
 
 def test_the_worker_count_does_not_change_the_output(reference, tmp_path):
-    report = dataset.generate_dataset(tmp_path / "one", conditions=_tiny_conditions(),
-                                      workers=1, progress=False, **TINY)
+    report = dataset.generate_dataset(
+        tmp_path / "one", conditions=_tiny_conditions(), workers=1, progress=False, **TINY
+    )
     assert report.ok and report.workers == 1
     assert _tree(tmp_path / "one") == _tree(reference)  # reference: 2 workers
 
 
 def test_rerun_skips_finished_clips_and_changes_nothing(reference):
     before = _tree(reference)
-    report = dataset.generate_dataset(reference, conditions=_tiny_conditions(), workers=2,
-                                      progress=False, **TINY)
+    report = dataset.generate_dataset(
+        reference, conditions=_tiny_conditions(), workers=2, progress=False, **TINY
+    )
     assert report.ok and report.made == 0 and report.already_done == 4
     assert _tree(reference) == before
 
@@ -402,8 +448,9 @@ def test_rerun_skips_finished_clips_and_changes_nothing(reference):
 def test_an_out_made_with_another_config_is_refused(reference):
     before = _tree(reference)
     with pytest.raises(dataset.DatasetError, match="different config.*seed.*--overwrite"):
-        dataset.generate_dataset(reference, conditions=_tiny_conditions(), progress=False,
-                                 **dict(TINY, seed=4))
+        dataset.generate_dataset(
+            reference, conditions=_tiny_conditions(), progress=False, **dict(TINY, seed=4)
+        )
     assert _tree(reference) == before
 
 
@@ -413,9 +460,14 @@ def test_overwrite_starts_again(reference, tmp_path):
     out = tmp_path / "copy"
     shutil.copytree(reference, out)
     (out / "mine.txt").write_text("not the generator's")
-    report = dataset.generate_dataset(out, conditions=_tiny_conditions()[:1], workers=1,
-                                      progress=False, overwrite=True,
-                                      **dict(TINY, gestures=["u_turn"], layers=()))
+    report = dataset.generate_dataset(
+        out,
+        conditions=_tiny_conditions()[:1],
+        workers=1,
+        progress=False,
+        overwrite=True,
+        **dict(TINY, gestures=["u_turn"], layers=()),
+    )
     assert report.ok and report.made == 1
     assert not (out / "test").exists() and not (out / "layers").exists()
     assert len((out / "train" / "metadata.jsonl").read_text().splitlines()) == 1
@@ -494,8 +546,21 @@ def test_a_failing_clip_is_reported_and_the_others_are_made(tmp_path, monkeypatc
     train_id = _tiny_conditions()[0]
     failing = f"YES__{train_id}__00"
     monkeypatch.setenv(FAULT_ENV, failing)
-    argv = ["generate", "--out", str(tmp_path), "--gestures", "yes,no", "--conditions",
-            train_id, "--size", "48x32", "--fps", "5", "--workers", "2"]
+    argv = [
+        "generate",
+        "--out",
+        str(tmp_path),
+        "--gestures",
+        "yes,no",
+        "--conditions",
+        train_id,
+        "--size",
+        "48x32",
+        "--fps",
+        "5",
+        "--workers",
+        "2",
+    ]
     assert main(argv) == 1
     captured = capsys.readouterr()
     assert f"FAILED YES in {train_id} ({failing}): RuntimeError: fault injected" in captured.out

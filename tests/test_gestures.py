@@ -14,10 +14,21 @@ TOLERANCE_DEG = 5.0
 
 # Average durations the paper measured on the real robot (RRCommNet, IROS 2022, Table I).
 PAPER_DURATIONS_S = {
-    "battery_low": 4.28, "start_communication": 16.71, "ascend": 3.18, "descend": 3.28,
-    "follow_me": 6.93, "danger": 7.44, "collect_data": 8.32, "start_mapping": 4.32,
-    "go_to_location": 7.48, "u_turn": 4.22, "help": 19.95, "emergency_surfacing": 3.46,
-    "stop": 6.52, "no": 4.31, "yes": 4.26,
+    "battery_low": 4.28,
+    "start_communication": 16.71,
+    "ascend": 3.18,
+    "descend": 3.28,
+    "follow_me": 6.93,
+    "danger": 7.44,
+    "collect_data": 8.32,
+    "start_mapping": 4.32,
+    "go_to_location": 7.48,
+    "u_turn": 4.22,
+    "help": 19.95,
+    "emergency_surfacing": 3.46,
+    "stop": 6.52,
+    "no": 4.31,
+    "yes": 4.26,
 }
 
 

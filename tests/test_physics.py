@@ -79,14 +79,16 @@ def test_current_carries_a_passive_robot_along():
 def test_drag_opposes_motion_relative_to_water():
     drag = robot.hull_drag_params()
     water = hydro.WaterParams()
-    f, t = hydro.drag_wrench(np.eye(3), np.array([1.0, 0, 0]), np.array([0, 0, 2.0]),
-                             np.zeros(3), water, drag)
+    f, t = hydro.drag_wrench(
+        np.eye(3), np.array([1.0, 0, 0]), np.array([0, 0, 2.0]), np.zeros(3), water, drag
+    )
     assert f[0] < 0 and abs(f[1]) < 1e-12 and t[2] < 0
     # Quadratic term is 0.5 rho Cd A of the front face: Cd 0.9 on 0.21 x 0.12 m.
     assert drag.quad_n_s2_m2[0] == pytest.approx(0.5 * 1000 * 0.9 * 0.21 * 0.12, rel=1e-3)
     denser = hydro.WaterParams(density_kg_m3=1025.0)
-    f2, _ = hydro.drag_wrench(np.eye(3), np.array([1.0, 0, 0]), np.zeros(3), np.zeros(3),
-                              denser, drag)
+    f2, _ = hydro.drag_wrench(
+        np.eye(3), np.array([1.0, 0, 0]), np.zeros(3), np.zeros(3), denser, drag
+    )
     assert f2[0] < f[0]
 
 

@@ -32,8 +32,14 @@ def test_round_trip_counts_and_pixels(tmp_path):
     assert video.count_frames(path) == len(frames)
     assert video.count_frames(path, decode=True) == len(frames)
     info = video.probe(path)
-    assert info == {"codec": "h264", "pix_fmt": "yuv420p", "width": 64, "height": 48,
-                    "fps": 30.0, "frames": len(frames)}
+    assert info == {
+        "codec": "h264",
+        "pix_fmt": "yuv420p",
+        "width": 64,
+        "height": 48,
+        "fps": 30.0,
+        "frames": len(frames),
+    }
     # Lossy, but each decoded frame is closest to the frame written at its index: none is
     # dropped, duplicated or reordered.
     written = np.stack(frames).astype(np.int16)
@@ -146,7 +152,9 @@ def test_bytes_do_not_depend_on_the_process(tmp_path):
     outputs = []
     for fill in (0, 255):
         out = tmp_path / f"clip_{fill}.mp4"
-        subprocess.run([sys.executable, "-c", _ENCODE_WITH_DIRTY_HEAP, str(out), str(fill),
-                        str(frames)], check=True)
+        subprocess.run(
+            [sys.executable, "-c", _ENCODE_WITH_DIRTY_HEAP, str(out), str(fill), str(frames)],
+            check=True,
+        )
         outputs.append(out.read_bytes())
     assert outputs[0] == outputs[1]

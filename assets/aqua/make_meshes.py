@@ -80,9 +80,11 @@ def main(out_dir: Path = MESH_DIR):
     for name, mesh in (("hull", make_hull()), ("dome", make_dome()), ("flipper", make_flipper())):
         path = out_dir / f"{name}.stl"
         mesh.export(path)
-        print(f"{path.name}: {len(mesh.faces)} faces, volume {mesh.volume * 1e3:.3f} L, "
-              f"extents {np.round(mesh.extents, 4).tolist()} m, "
-              f"centroid {np.round(mesh.center_mass, 4).tolist()} m")
+        print(
+            f"{path.name}: {len(mesh.faces)} faces, volume {mesh.volume * 1e3:.3f} L, "
+            f"extents {np.round(mesh.extents, 4).tolist()} m, "
+            f"centroid {np.round(mesh.center_mass, 4).tolist()} m"
+        )
 
 
 if __name__ == "__main__":
