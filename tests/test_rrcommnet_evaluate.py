@@ -243,6 +243,43 @@ def test_cli_evaluate_writes_the_report(checkpoint, dataset_root, tmp_path, caps
     assert table[-1].startswith("| **Overall** |")
 
 
+def test_ensemble_averages_the_probabilities_by_hand():
+    a = [
+        reval.ClipPrediction("x", 0, (0.4, 0.6), 1.0, 1, "lake"),
+        reval.ClipPrediction("y", 1, (0.9, 0.1), 2.0, 1, "lake"),
+    ]
+    b = [
+        reval.ClipPrediction("x", 0, (0.9, 0.1), 0.5, 2, "lake"),
+        reval.ClipPrediction("y", 1, (0.8, 0.2), 0.5, 2, "lake"),
+    ]
+    both = reval.ensemble([a, b])
+    assert both[0].probabilities == pytest.approx((0.65, 0.35)) and both[0].predicted == 0
+    assert both[1].probabilities == pytest.approx((0.85, 0.15)) and both[1].predicted == 0
+    assert both[0].inference_time_s == pytest.approx(1.5) and both[0].windows == 3
+    with pytest.raises(ValueError, match="different clips"):
+        reval.ensemble([a, b[::-1]])
+    with pytest.raises(ValueError, match="at least 2"):
+        reval.ensemble([a])
+
+
+def test_cli_evaluate_ensemble(checkpoint, dataset_root, tmp_path, capsys):
+    args = ["evaluate", "--data", str(dataset_root), "--split", "train", "--no-progress"]
+    args += ["--out", str(tmp_path / "r"), "--ensemble"]
+    assert main(args + ["--checkpoint", str(checkpoint)]) == 2
+    assert "--ensemble needs two or more --checkpoint" in capsys.readouterr().err
+    assert main(args + ["--checkpoint", str(checkpoint)] * 2) == 0, capsys.readouterr().err
+    name = checkpoint.parent.name
+    reports = {
+        n: json.loads((tmp_path / "r" / n / "metrics.json").read_text())
+        for n in (name, name + "+", "ensemble")
+    }
+    # A model averaged with itself is itself.
+    for member, mean in zip(reports[name]["clips"], reports["ensemble"]["clips"], strict=True):
+        assert mean["probabilities"] == pytest.approx(member["probabilities"])
+    assert reports["ensemble"]["checkpoint"] == [str(checkpoint)] * 2
+    assert "ensemble accuracy (%)" in (tmp_path / "r" / "table.md").read_text()
+
+
 def test_cli_evaluate_refuses_other_classes(checkpoint, dataset_root, tmp_path, capsys):
     ckpt = torch.load(checkpoint, weights_only=True)
     ckpt["class_names"] = list(reversed(ckpt["class_names"]))

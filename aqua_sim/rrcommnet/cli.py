@@ -250,6 +250,12 @@ def register(subparsers) -> None:
         help="torch CPU threads (default 0: one per core; 1 is faster on a busy machine)",
     )
     _add_phases_argument(p)
+    p.add_argument(
+        "--ensemble",
+        action="store_true",
+        help="also score the average of the checkpoints' message probabilities per clip, "
+        "reported as one more model named 'ensemble' (needs two or more --checkpoint)",
+    )
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(handler=_evaluate)
 
@@ -351,7 +357,24 @@ def _evaluate(args: argparse.Namespace) -> int:
         device = runtime.pick_device(args.device)
         amp = runtime.autocast_dtype(device, cpu_bf16=not args.fp32)
         out = Path(args.out) if args.out else Path(args.checkpoint[0]).parent / f"eval_{args.split}"
-        results, used = {}, set()
+        if args.ensemble and len(args.checkpoint) < 2:
+            raise ValueError("--ensemble needs two or more --checkpoint")
+        results, used, members = {}, set(), []
+
+        def report(name: str, predictions, classes, checkpoint) -> None:
+            summary = reval.summarize(predictions, classes)
+            summary["checkpoint"], summary["split"] = checkpoint, args.split
+            summary["phases"] = args.phases
+            summary["conditions"] = conditions
+            reval.write_report(summary, out / name, name=name)
+            results[name] = summary
+            o = summary["overall"]
+            print(
+                f"{name}: accuracy {100 * o['accuracy']:.2f}%, recognition probability "
+                f"{o['recognition_probability']:.3f}, top-3 {100 * o['top3_accuracy']:.2f}%, "
+                f"{o['inference_time_s']:.3f} s per clip on {o['clips']} {args.split} clips"
+            )
+
         for path in args.checkpoint:
             ckpt = load_checkpoint(path)
             check_classes(ckpt["class_names"], dataset, path)
@@ -372,18 +395,13 @@ def _evaluate(args: argparse.Namespace) -> int:
                 progress=not args.no_progress,
                 phases=args.phases,
             )
-            summary = reval.summarize(predictions, classes)
-            summary["checkpoint"], summary["split"] = str(path), args.split
-            summary["phases"] = args.phases
-            summary["conditions"] = conditions
-            reval.write_report(summary, out / name, name=name)
-            results[name] = summary
-            o = summary["overall"]
-            print(
-                f"{name}: accuracy {100 * o['accuracy']:.2f}%, recognition probability "
-                f"{o['recognition_probability']:.3f}, top-3 {100 * o['top3_accuracy']:.2f}%, "
-                f"{o['inference_time_s']:.3f} s per clip on {o['clips']} {args.split} clips"
-            )
+            members.append(predictions)
+            report(name, predictions, classes, str(path))
+        if args.ensemble:
+            name = "ensemble"
+            while name in used:
+                name += "+"
+            report(name, reval.ensemble(members), classes, args.checkpoint)
         table = reval.table_iii(results)
         (out / "table.md").write_text(table)
         (out / "summary.json").write_text(

@@ -118,6 +118,29 @@ def evaluate_records(
     return predictions
 
 
+def ensemble(members: list[list[ClipPrediction]]) -> list[ClipPrediction]:
+    """Each clip's message probabilities averaged over models scored on the same clips (an
+    ensemble of independently trained models); its inference time and windows are the sums."""
+    if len(members) < 2:
+        raise ValueError(f"an ensemble needs at least 2 models, got {len(members)}")
+    first = members[0]
+    for other in members[1:]:
+        if [(p.rel_path, p.label_id) for p in other] != [(p.rel_path, p.label_id) for p in first]:
+            raise ValueError("ensemble members were scored on different clips")
+    combined = []
+    for i, clip in enumerate(first):
+        scored = [m[i] for m in members]
+        combined.append(
+            dataclasses.replace(
+                clip,
+                probabilities=tuple(np.mean([p.probabilities for p in scored], axis=0).tolist()),
+                inference_time_s=sum(p.inference_time_s for p in scored),
+                windows=sum(p.windows for p in scored),
+            )
+        )
+    return combined
+
+
 def summarize(predictions: list[ClipPrediction], classes) -> dict:
     """Per-message and overall metrics plus the confusion matrix (rows true, columns predicted)."""
     n = len(classes)
