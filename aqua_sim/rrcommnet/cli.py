@@ -82,11 +82,13 @@ def _add_phases_argument(p: argparse.ArgumentParser) -> None:
 
 
 def _check_phases(config, phases: int, checkpoint) -> None:
-    if phases != 1 and config.temporal_sampling != "whole":
-        raise ValueError(
-            f"{checkpoint}: --phases applies to models trained with --temporal-sampling whole; "
-            f"this one uses {config.temporal_sampling!r}, whose windows already cover every frame"
-        )
+    """``data.check_test_phases`` before any clip is read, naming the checkpoint."""
+    from aqua_sim.rrcommnet import data as rdata
+
+    try:
+        rdata.check_test_phases(config.temporal_sampling, phases)
+    except ValueError as exc:
+        raise ValueError(f"{checkpoint}: --{exc}") from None
 
 
 def register(subparsers) -> None:
@@ -361,6 +363,12 @@ def _evaluate(args: argparse.Namespace) -> int:
             raise ValueError("--ensemble needs two or more --checkpoint")
         results, used, members = {}, set(), []
 
+        def unique(name: str) -> str:
+            while name in used:
+                name += "+"
+            used.add(name)
+            return name
+
         def report(name: str, predictions, classes, checkpoint) -> None:
             summary = reval.summarize(predictions, classes)
             summary["checkpoint"], summary["split"] = checkpoint, args.split
@@ -381,10 +389,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             model, classes = model_from_checkpoint(ckpt)
             _check_phases(model.config, args.phases, path)
             model = runtime.prepare_model(model, device, channels_last=device.type == "cpu")
-            name = Path(path).resolve().parent.name or "model"
-            while name in used:
-                name += "+"
-            used.add(name)
+            name = unique(Path(path).resolve().parent.name or "model")
             predictions = reval.evaluate_records(
                 model,
                 records,
@@ -398,10 +403,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             members.append(predictions)
             report(name, predictions, classes, str(path))
         if args.ensemble:
-            name = "ensemble"
-            while name in used:
-                name += "+"
-            report(name, reval.ensemble(members), classes, args.checkpoint)
+            report(unique("ensemble"), reval.ensemble(members), classes, args.checkpoint)
         table = reval.table_iii(results)
         (out / "table.md").write_text(table)
         (out / "summary.json").write_text(

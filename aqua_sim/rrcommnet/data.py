@@ -313,6 +313,17 @@ def _unknown_sampling(sampling: str) -> ValueError:
     return ValueError(f"unknown temporal_sampling {sampling!r}; choose one of {TEMPORAL_SAMPLINGS}")
 
 
+def check_test_phases(sampling: str, phases: int) -> None:
+    """Refuse a ``phases`` count that ``test_chunks`` cannot honour under ``sampling``."""
+    if isinstance(phases, bool) or not isinstance(phases, int) or phases < 1:
+        raise ValueError(f"phases must be a whole number >= 1, got {phases!r}")
+    if phases != 1 and sampling != "whole":
+        raise ValueError(
+            "phases apply to models trained with temporal_sampling 'whole' (--temporal-sampling "
+            f"whole); this one uses {sampling!r}, whose windows already cover every frame"
+        )
+
+
 def test_chunks(
     clip_frames: int,
     *,
@@ -329,8 +340,7 @@ def test_chunks(
     middle frames, by default; more phases see more of every segment, as windows see every
     frame). ``phases`` applies to ``whole`` only.
     """
-    if isinstance(phases, bool) or not isinstance(phases, int) or phases < 1:
-        raise ValueError(f"phases must be a whole number >= 1, got {phases!r}")
+    check_test_phases(sampling, phases)
     if sampling == "whole":
         return [
             whole_clip_frames(clip_frames, num_frames=num_frames, phase=(k + 0.5) / phases)
@@ -338,11 +348,6 @@ def test_chunks(
         ]
     if sampling != "window":
         raise _unknown_sampling(sampling)
-    if phases != 1:
-        raise ValueError(
-            "phases apply to models trained with temporal_sampling 'whole'; 'window' models "
-            "already score every frame in consecutive windows"
-        )
     span = num_frames * frame_step
     if clip_frames <= span:
         return [np.arange(0, span, frame_step) % clip_frames]
