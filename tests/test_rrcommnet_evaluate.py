@@ -22,7 +22,7 @@ from rrcommnet_fixtures import (
 from aqua_sim.cli import main
 from aqua_sim.rrcommnet import data as rdata
 from aqua_sim.rrcommnet import evaluate as reval
-from aqua_sim.rrcommnet.model import get_config
+from aqua_sim.rrcommnet.model import RRCommNet, get_config
 from aqua_sim.rrcommnet.train import (
     TrainOptions,
     load_checkpoint,
@@ -260,6 +260,31 @@ def test_ensemble_averages_the_probabilities_by_hand():
         reval.ensemble([a, b[::-1]])
     with pytest.raises(ValueError, match="at least 2"):
         reval.ensemble([a])
+
+
+def test_models_evaluated_together_equal_each_alone(checkpoint, dataset_root, monkeypatch):
+    records = rdata.open_dataset(dataset_root).split("train")
+    trained, classes = model_from_checkpoint(load_checkpoint(checkpoint))
+    torch.manual_seed(1)
+    other_size = RRCommNet(get_config("rrcommnet-tiny", num_classes=len(classes), crop_px=40))
+    decoded = []
+    real_decode = rdata.decode_frames
+
+    def counting_decode(path, indices, *, crop_px):
+        decoded.append(crop_px)
+        return real_decode(path, indices, crop_px=crop_px)
+
+    monkeypatch.setattr(rdata, "decode_frames", counting_decode)
+    models = [trained, other_size, trained]
+    together = reval.evaluate_records(models, records, classes=classes, progress=False)
+    # Each clip is decoded once per crop size, not once per model.
+    assert sorted(decoded) == [40] * len(records) + [48] * len(records)
+    for model, predictions in zip(models, together, strict=True):
+        (alone,) = reval.evaluate_records([model], records, classes=classes, progress=False)
+        assert [p.rel_path for p in predictions] == [r.rel_path for r in records]
+        for a, b in zip(predictions, alone, strict=True):
+            assert a.probabilities == pytest.approx(b.probabilities, abs=1e-6)
+    assert together[0][0].probabilities != pytest.approx(together[1][0].probabilities)
 
 
 def test_cli_evaluate_ensemble(checkpoint, dataset_root, tmp_path, capsys):

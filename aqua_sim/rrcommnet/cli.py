@@ -361,7 +361,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         out = Path(args.out) if args.out else Path(args.checkpoint[0]).parent / f"eval_{args.split}"
         if args.ensemble and len(args.checkpoint) < 2:
             raise ValueError("--ensemble needs two or more --checkpoint")
-        results, used, members = {}, set(), []
+        results, used = {}, set()
 
         def unique(name: str) -> str:
             while name in used:
@@ -383,24 +383,25 @@ def _evaluate(args: argparse.Namespace) -> int:
                 f"{o['inference_time_s']:.3f} s per clip on {o['clips']} {args.split} clips"
             )
 
-        for path in args.checkpoint:
+        models, names = [], []
+        for path in args.checkpoint:  # every checkpoint is checked before any clip is read
             ckpt = load_checkpoint(path)
             check_classes(ckpt["class_names"], dataset, path)
             model, classes = model_from_checkpoint(ckpt)
             _check_phases(model.config, args.phases, path)
-            model = runtime.prepare_model(model, device, channels_last=device.type == "cpu")
-            name = unique(Path(path).resolve().parent.name or "model")
-            predictions = reval.evaluate_records(
-                model,
-                records,
-                classes=classes,
-                device=device,
-                amp_dtype=amp,
-                workers=args.workers,
-                progress=not args.no_progress,
-                phases=args.phases,
-            )
-            members.append(predictions)
+            models.append(runtime.prepare_model(model, device, channels_last=device.type == "cpu"))
+            names.append(unique(Path(path).resolve().parent.name or "model"))
+        members = reval.evaluate_records(
+            models,
+            records,
+            classes=classes,
+            device=device,
+            amp_dtype=amp,
+            workers=args.workers,
+            progress=not args.no_progress,
+            phases=args.phases,
+        )
+        for name, predictions, path in zip(names, members, args.checkpoint, strict=True):
             report(name, predictions, classes, str(path))
         if args.ensemble:
             report(unique("ensemble"), reval.ensemble(members), classes, args.checkpoint)

@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -79,7 +80,7 @@ def predict_frames(
 
 
 def evaluate_records(
-    model: RRCommNet,
+    models: Sequence[RRCommNet],
     records,
     *,
     classes,
@@ -88,33 +89,46 @@ def evaluate_records(
     workers: int = 0,
     progress: bool = True,
     phases: int = 1,
-) -> list[ClipPrediction]:
-    """Run the protocol over ``records``. ``workers=0`` decodes in this process, so the
-    inference times are not disturbed by decoding running beside them."""
+) -> list[list[ClipPrediction]]:
+    """Run the protocol over ``records`` for each of ``models`` (one list of predictions per
+    model, in the order given). Each clip is decoded once for all models of the same crop
+    size, not once per model. ``workers=0`` decodes in this process, so the inference times
+    are not disturbed by decoding running beside them."""
     from tqdm import tqdm
 
-    loader = DataLoader(
-        rdata.WholeClips(records, crop_px=model.config.crop_px),
-        batch_size=None,
-        num_workers=workers,
-        worker_init_fn=rdata.worker_init,
-        generator=rdata.loader_generator(),
-    )
-    predictions = []
-    for frames, label, index in tqdm(loader, desc="evaluate", unit="clip", disable=not progress):
-        probs, seconds, windows = predict_frames(
-            model, frames, classes=classes, device=device, amp_dtype=amp_dtype, phases=phases
+    models = list(models)
+    predictions: list[list[ClipPrediction]] = [[] for _ in models]
+    for crop_px in sorted({m.config.crop_px for m in models}):
+        group = [i for i, m in enumerate(models) if m.config.crop_px == crop_px]
+        loader = DataLoader(
+            rdata.WholeClips(records, crop_px=crop_px),
+            batch_size=None,
+            num_workers=workers,
+            worker_init_fn=rdata.worker_init,
+            generator=rdata.loader_generator(),
         )
-        predictions.append(
-            ClipPrediction(
-                records[index].rel_path,
-                int(label),
-                tuple(probs.tolist()),
-                seconds,
-                windows,
-                records[index].condition,
-            )
-        )
+        desc = "evaluate" if len(group) == 1 else f"evaluate {len(group)} models"
+        for frames, label, index in tqdm(loader, desc=desc, unit="clip", disable=not progress):
+            record = records[index]
+            for i in group:
+                probs, seconds, windows = predict_frames(
+                    models[i],
+                    frames,
+                    classes=classes,
+                    device=device,
+                    amp_dtype=amp_dtype,
+                    phases=phases,
+                )
+                predictions[i].append(
+                    ClipPrediction(
+                        record.rel_path,
+                        int(label),
+                        tuple(probs.tolist()),
+                        seconds,
+                        windows,
+                        record.condition,
+                    )
+                )
     return predictions
 
 
