@@ -192,9 +192,12 @@ def test_summary_metrics_by_hand():
     assert pool["recognition_probability"] == pytest.approx((0.2 + 0.05) / 2)
     assert pool["most_predicted"] == "B" and pool["most_predicted_clips"] == 1  # tie: first
     assert reval.condition_table(s).splitlines()[2:] == [
-        "| lake | 1 | 100.00 | 0.700 | A (1 of 1) |",
-        "| pool | 2 | 0.00 | 0.125 | B (1 of 2) |",
+        "| lake | 1 | 100.00 | 0.700 | A (1 of 1) | - |",
+        "| pool | 2 | 0.00 | 0.125 | B (1 of 2) | - |",
     ]
+    s["waters"] = {"lake": "lake, Jerlov 9C"}
+    assert rdata.water_summary({}, "lake") == ""  # a dataset that does not record its waters
+    assert reval.condition_table(s).splitlines()[2].endswith("| A (1 of 1) | lake, Jerlov 9C |")
 
 
 def test_cli_evaluate_writes_the_report(checkpoint, dataset_root, tmp_path, capsys):
@@ -236,6 +239,16 @@ def test_cli_evaluate_writes_the_report(checkpoint, dataset_root, tmp_path, caps
     assert set(metrics["per_condition"]) == conditions
     assert sum(v["clips"] for v in metrics["per_condition"].values()) == 6
     assert len((out / name / "conditions.md").read_text().splitlines()) == 2 + len(conditions)
+    info = rdata.open_dataset(dataset_root).info
+    for condition in conditions:  # what the generator recorded of each water
+        water = info["config"]["conditions"][condition]
+        line = metrics["waters"][condition]
+        assert line.startswith(water["family"]) and water["visibility"]["jerlov_type"] in line
+        low, high = water["camera"]["distance_m"]
+        assert (
+            f"camera {low:.1f}-{high:.1f} m" in line
+            and line in (out / name / "conditions.md").read_text()
+        )
     image = matplotlib.image.imread(out / name / "confusion.png")
     assert image.ndim == 3 and image.shape[0] > 300
     table = (out / "table.md").read_text().splitlines()

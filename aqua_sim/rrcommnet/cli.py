@@ -374,6 +374,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             summary["checkpoint"], summary["split"] = checkpoint, args.split
             summary["phases"] = args.phases
             summary["conditions"] = conditions
+            summary["waters"] = {c: rdata.water_summary(dataset.info, c) for c in conditions}
             reval.write_report(summary, out / name, name=name)
             results[name] = summary
             o = summary["overall"]

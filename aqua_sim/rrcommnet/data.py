@@ -107,6 +107,29 @@ def open_dataset(root: str | Path) -> GestureDataset:
     return GestureDataset(root=root, classes=classes, info=info)
 
 
+def water_summary(info: dict, condition: str) -> str:
+    """One line on the water a clip was rendered in, from ``dataset.json``'s conditions: family,
+    Jerlov water type and turbidity, camera distance range (m) and robot colour, the knobs that
+    most change how hard a water is to read. Empty when the dataset does not record them."""
+    conditions = (info.get("config") or {}).get("conditions") or {}
+    c = conditions.get(condition)
+    if not isinstance(c, dict):
+        return ""
+    parts = [str(c.get("family", ""))]
+    visibility = c.get("visibility") or {}
+    if "jerlov_type" in visibility:
+        parts.append(f"Jerlov {visibility['jerlov_type']}")
+    if "turbidity_scale" in visibility:
+        parts.append(f"turbidity x{float(visibility['turbidity_scale']):.2f}")
+    distance = (c.get("camera") or {}).get("distance_m")
+    if isinstance(distance, list | tuple) and len(distance) == 2:
+        parts.append(f"camera {float(distance[0]):.1f}-{float(distance[1]):.1f} m")
+    colour = (c.get("robot") or {}).get("colour")
+    if colour:
+        parts.append(f"{colour} robot")
+    return ", ".join(p for p in parts if p)
+
+
 def select_conditions(
     records: Sequence[ClipRecord], conditions: Sequence[str], *, source: str
 ) -> list[ClipRecord]:

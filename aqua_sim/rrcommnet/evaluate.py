@@ -236,16 +236,19 @@ def table_iii(results: dict[str, dict]) -> str:
 
 
 def condition_table(summary: dict) -> str:
-    """Markdown table of one model per water: accuracy, probability, its most frequent answer."""
+    """Markdown table of one model per water: accuracy, probability, its most frequent answer,
+    and what the water is (``summary["waters"]``, from ``data.water_summary``, when given)."""
+    waters = summary.get("waters") or {}
     lines = [
-        "| condition | clips | accuracy (%) | probability | most frequent prediction |",
-        "|:---|---:|---:|---:|:---|",
+        "| condition | clips | accuracy (%) | probability | most frequent prediction | water |",
+        "|:---|---:|---:|---:|:---|:---|",
     ]
     for condition, s in summary["per_condition"].items():
         lines.append(
             f"| {condition or '-'} | {s['clips']} | {_fmt(s['accuracy'], 100)} | "
             f"{_fmt(s['recognition_probability'], 1, 3)} | "
-            f"{s['most_predicted']} ({s['most_predicted_clips']} of {s['clips']}) |"
+            f"{s['most_predicted']} ({s['most_predicted_clips']} of {s['clips']}) | "
+            f"{waters.get(condition) or '-'} |"
         )
     return "\n".join(lines) + "\n"
 
