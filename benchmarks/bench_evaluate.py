@@ -15,9 +15,10 @@ Figures go to BENCHMARKS.md ("RRCommNet trainer"), with the load average.
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import time
+
+from bench_trainer import load_average  # this folder is on sys.path when run as a script
 
 
 def main() -> int:
@@ -55,7 +56,7 @@ def main() -> int:
             )
         return time.perf_counter() - t0
 
-    print(f"load average at start: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"load average at start: {load_average()}")
     print(f"{len(models)} checkpoints, {len(records)} {args.split} clips, amp {amp}")
     score([models[:1]])  # warm-up: thread pools, allocator, page cache of the clips
     together, apart = [], []
@@ -66,7 +67,7 @@ def main() -> int:
     print(f"together (each clip decoded once): {t:.1f} s, {t / len(records):.3f} s per clip")
     print(f"one by one (decoded per model):    {a:.1f} s, {a / len(records):.3f} s per clip")
     print(f"one by one / together: {a / t:.2f}x")
-    print(f"load average at end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"load average at end: {load_average()}")
     return 0
 
 

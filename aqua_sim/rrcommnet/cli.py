@@ -356,6 +356,7 @@ def _evaluate(args: argparse.Namespace) -> int:
                 records, args.conditions, source=str(dataset.root / args.split / "metadata.jsonl")
             )
         conditions = sorted({r.condition for r in records})
+        waters = {c: rdata.water_summary(dataset.info, c) for c in conditions}
         device = runtime.pick_device(args.device)
         amp = runtime.autocast_dtype(device, cpu_bf16=not args.fp32)
         out = Path(args.out) if args.out else Path(args.checkpoint[0]).parent / f"eval_{args.split}"
@@ -374,7 +375,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             summary["checkpoint"], summary["split"] = checkpoint, args.split
             summary["phases"] = args.phases
             summary["conditions"] = conditions
-            summary["waters"] = {c: rdata.water_summary(dataset.info, c) for c in conditions}
+            summary["waters"] = waters
             reval.write_report(summary, out / name, name=name)
             results[name] = summary
             o = summary["overall"]
