@@ -162,7 +162,8 @@ def test_config_round_trip_and_validation():
 def test_cli_lists_the_variants():
     assert set(rcli.MODEL_NAMES) == set(VARIANTS)
     assert rcli.VARIANT_INPUTS == {
-        name: (c.num_frames, c.input_norm, c.temporal_sampling) for name, c in VARIANTS.items()
+        name: (c.num_frames, c.input_norm, c.temporal_sampling, c.crop_px)
+        for name, c in VARIANTS.items()
     }
     assert rcli.variant_defaults("num_frames") == (
         "64 for rrcommnet; 32 for rrcommnet-skip and rrcommnet-cpu; 8 for rrcommnet-tiny"

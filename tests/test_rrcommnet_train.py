@@ -167,6 +167,50 @@ def test_bad_runs_are_refused(dataset_root, tmp_path):
         train(_options(dataset_root, tmp_path / "b", batch_size=0))
 
 
+def test_a_run_starts_from_another_runs_weights_at_another_crop_size(dataset_root, tmp_path):
+    first = tmp_path / "first"
+    train(_options(dataset_root, first, epochs=1))  # the tiny variant's 48 px
+    start = load_checkpoint(first / "last.pt")["model"]
+    # At a learning rate of 1e-12 the parameters stay where --init put them (the BatchNorm
+    # running statistics, buffers, follow the new inputs regardless).
+    options = _options(
+        dataset_root,
+        tmp_path / "second",
+        epochs=1,
+        init=str(first / "last.pt"),
+        lr=1e-12,
+        model_overrides={"crop_px": 32},
+    )
+    train(options)
+    ckpt = load_checkpoint(tmp_path / "second" / "last.pt")
+    assert ckpt["config"]["crop_px"] == 32 and ckpt["options"]["init"] == str(first / "last.pt")
+    classes = len(ckpt["class_names"])
+    model = build_rrcommnet(config=get_config("rrcommnet-tiny", num_classes=classes))
+    names = [name for name, _ in model.named_parameters()]
+    assert all(torch.allclose(ckpt["model"][n], start[n], atol=1e-9) for n in names)
+    # Without --init the same run starts elsewhere.
+    train(
+        _options(
+            dataset_root, tmp_path / "fresh", epochs=1, lr=1e-12, model_overrides={"crop_px": 32}
+        )
+    )
+    fresh = load_checkpoint(tmp_path / "fresh" / "last.pt")["model"]
+    assert not all(torch.allclose(fresh[n], start[n], atol=1e-3) for n in names)
+    # Another network is refused, naming the field; so is a checkpoint of other classes.
+    other = _options(
+        dataset_root,
+        tmp_path / "x",
+        init=str(first / "last.pt"),
+        model_overrides={"num_frames": 16},
+    )
+    with pytest.raises(ValueError, match=r"--init .*num_frames=16 \(checkpoint: 8\)"):
+        train(other)
+    with pytest.raises(ValueError, match="--pretrained and --init exclude each other"):
+        train(_options(dataset_root, tmp_path / "y", init="a.pt", pretrained="k.pth"))
+    with pytest.raises(FileNotFoundError, match="checkpoint not found: nowhere.pt"):
+        train(_options(dataset_root, tmp_path / "z", init="nowhere.pt"))
+
+
 def test_cli_train_names_a_missing_dataset(tmp_path, capsys):
     from aqua_sim.cli import main
 
@@ -225,6 +269,7 @@ def test_default_learning_rate_depends_on_the_starting_weights():
     assert TrainOptions(data="d", out="o").lr == rtrain.SCRATCH_LR == 1e-3
     assert TrainOptions(data="d", out="o", pretrained="k.pth").lr == rtrain.FINETUNE_LR == 1e-4
     assert TrainOptions(data="d", out="o", pretrained="k.pth", lr=5e-4).lr == 5e-4
+    assert TrainOptions(data="d", out="o", init="runs/a/last.pt").lr == rtrain.FINETUNE_LR
 
 
 def test_cli_defaults_are_the_trainers():

@@ -21,15 +21,16 @@ class VariantInputs(NamedTuple):
     num_frames: int
     input_norm: str
     temporal_sampling: str
+    crop_px: int
 
 
 # Kept in step with model.VARIANTS, INPUT_NORMS and TEMPORAL_SAMPLINGS by tests; listed here
 # so --help needs no torch import.
 VARIANT_INPUTS = {
-    "rrcommnet": VariantInputs(64, "dataset", "window"),
-    "rrcommnet-skip": VariantInputs(32, "dataset", "window"),
-    "rrcommnet-cpu": VariantInputs(32, "clip", "whole"),
-    "rrcommnet-tiny": VariantInputs(8, "dataset", "window"),
+    "rrcommnet": VariantInputs(64, "dataset", "window", 112),
+    "rrcommnet-skip": VariantInputs(32, "dataset", "window", 112),
+    "rrcommnet-cpu": VariantInputs(32, "clip", "whole", 64),
+    "rrcommnet-tiny": VariantInputs(8, "dataset", "window", 48),
 }
 MODEL_NAMES = tuple(VARIANT_INPUTS)
 INPUT_NORMS = ("dataset", "clip")
@@ -118,8 +119,8 @@ def register(subparsers) -> None:
         "--lr",
         type=float,
         default=None,
-        help="AdamW peak learning rate (default 1e-3 from scratch, 1e-4 with --pretrained, "
-        "the paper's fine-tuning rate)",
+        help="AdamW peak learning rate (default 1e-3 from scratch, 1e-4 with --pretrained or "
+        "--init, the paper's fine-tuning rate)",
     )
     p.add_argument("--weight-decay", type=float, default=0.01)
     p.add_argument("--seed", type=int, default=0)
@@ -173,6 +174,13 @@ def register(subparsers) -> None:
         "whole-clip sampling, one per each of N equal segments of the clip. Step time grows "
         "about linearly with N",
     )
+    p.add_argument(
+        "--crop-px",
+        type=int,
+        metavar="PX",
+        help=f"side of the square input crops in pixels; default: the variant's "
+        f"({variant_defaults('crop_px')}). Step time grows about with its square",
+    )
     p.add_argument("--no-flip", action="store_true", help="no horizontal flips in training")
     p.add_argument(
         "--fp32",
@@ -189,7 +197,7 @@ def register(subparsers) -> None:
         "--cache-frames",
         action="store_true",
         help="keep decoded clips in memory after the first epoch (with --workers 0; about "
-        "1.3 GB for 300 clips at the CPU variant's size)",
+        "1.3 GB for 300 clips at the CPU variant's 64 px, 3.8 GB at 112 px)",
     )
     p.add_argument(
         "--threads",
@@ -198,6 +206,13 @@ def register(subparsers) -> None:
         help="torch CPU threads (default 0: one per core; 1 is faster on a busy machine)",
     )
     p.add_argument("--pretrained", help="Kinetics 3D ResNeXt-101 weights (3D-ResNets-PyTorch .pth)")
+    p.add_argument(
+        "--init",
+        metavar="CKPT",
+        help="start from the weights of an aqua-sim checkpoint (last.pt or best.pt of a run of "
+        "the same network, e.g. trained at 64 px and continued here at --crop-px 112), with a "
+        "new optimizer and schedule; default lr then 1e-4",
+    )
     p.add_argument("--resume", action="store_true", help="continue the run in --out from last.pt")
     p.add_argument(
         "--stop-after",
@@ -311,6 +326,7 @@ def _train(args: argparse.Namespace) -> int:
         threads=args.threads,
         cache_frames=args.cache_frames,
         pretrained=args.pretrained,
+        init=args.init,
         resume=args.resume,
         stop_after=args.stop_after,
         progress=not args.no_progress,
@@ -320,6 +336,7 @@ def _train(args: argparse.Namespace) -> int:
                 ("input_norm", args.input_norm),
                 ("temporal_sampling", args.temporal_sampling),
                 ("num_frames", args.frames),
+                ("crop_px", args.crop_px),
             )
             if value is not None
         },

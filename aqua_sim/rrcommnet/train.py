@@ -62,6 +62,7 @@ _RUN_DEFINING = (
     "crop_scales",
     "color_jitter",
     "bf16",
+    "init",
 )  # model_overrides are checked through the model config they resolve to (``train``)
 
 
@@ -91,6 +92,7 @@ class TrainOptions:
     cache_frames: bool = False  # keep decoded clips in memory (needs workers=0)
     threads: int = 0  # torch CPU threads; 0: torch's default (one per core)
     pretrained: str | None = None
+    init: str | None = None  # an aqua-sim checkpoint whose weights the run starts from
     resume: bool = False
     stop_after: int | None = None  # end this invocation after that epoch (resume later)
     progress: bool = True
@@ -98,7 +100,7 @@ class TrainOptions:
 
     def __post_init__(self) -> None:
         if self.lr is None:
-            self.lr = FINETUNE_LR if self.pretrained else SCRATCH_LR
+            self.lr = FINETUNE_LR if self.pretrained or self.init else SCRATCH_LR
 
     def validate(self) -> None:
         checks = [
@@ -108,6 +110,7 @@ class TrainOptions:
             (self.lr > 0, f"--lr must be positive, got {self.lr}"),
             (self.workers >= 0, f"--workers must be non-negative, got {self.workers}"),
             (not (self.cache_frames and self.workers), "--cache-frames needs --workers 0"),
+            (not (self.pretrained and self.init), "--pretrained and --init exclude each other"),
             (
                 self.val in ("heldout", "test", "none"),
                 f"--val must be heldout, test or none, got {self.val!r}",
@@ -169,6 +172,39 @@ def check_classes(ckpt_classes, dataset: rdata.GestureDataset, ckpt_path) -> Non
             f"classes of {dataset.root / 'classInd.txt'} {list(dataset.classes)} differ from those "
             f"the checkpoint {ckpt_path} was trained on {list(ckpt_classes)}"
         )
+
+
+# Config fields that shape no tensor of the network: a run may start from a checkpoint's weights
+# with other values of these (e.g. trained at 64 px, continued at 112 px).
+INPUT_ONLY_FIELDS = (
+    "crop_px",
+    "input_norm",
+    "temporal_sampling",
+    "frame_step",
+    "dropout",
+    "mask_prob",
+)
+
+
+def init_from_checkpoint(model: RRCommNet, path: str | Path, dataset) -> dict:
+    """Load an earlier run's weights into ``model``, which must be the same network (its
+    input may differ, ``INPUT_ONLY_FIELDS``); returns the checkpoint."""
+    ckpt = load_checkpoint(path)
+    check_classes(ckpt["class_names"], dataset, path)
+    then = RRCommNetConfig.from_dict(ckpt["config"])
+    differ = [
+        f"{f.name}={getattr(model.config, f.name)!r} (checkpoint: {getattr(then, f.name)!r})"
+        for f in dataclasses.fields(RRCommNetConfig)
+        if f.name not in INPUT_ONLY_FIELDS
+        and getattr(model.config, f.name) != getattr(then, f.name)
+    ]
+    if differ:
+        raise ValueError(
+            f"--init {path}: its network differs from this run's in {', '.join(differ)}; only "
+            f"{', '.join(INPUT_ONLY_FIELDS)} may change (pass the checkpoint's --model, --frames)"
+        )
+    model.load_state_dict(ckpt["model"])
+    return ckpt
 
 
 # ---------------------------------------------------------------------------------------------
@@ -340,6 +376,13 @@ def train(options: TrainOptions) -> dict:
         print(
             f"pretrained backbone: {len(report['loaded'])} tensors loaded, "
             f"{len(report['skipped'])} skipped (classifier, replaced last block)",
+            file=sys.stderr,
+        )
+    if options.init and not options.resume:
+        then = init_from_checkpoint(model, options.init, dataset)
+        print(
+            f"initial weights from {options.init} (epoch {then['epoch']}, "
+            f"{then['config']['crop_px']} px; this run {config.crop_px} px)",
             file=sys.stderr,
         )
     model = runtime.prepare_model(model, device, channels_last=options.channels_last)
