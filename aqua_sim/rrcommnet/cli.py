@@ -197,7 +197,7 @@ def register(subparsers) -> None:
         "--cache-frames",
         action="store_true",
         help="keep decoded clips in memory after the first epoch (with --workers 0; about "
-        "1.3 GB for 300 clips at the CPU variant's 64 px, 3.8 GB at 112 px)",
+        "1.3 GB for 300 clips at the CPU variant's 64 px, 4 GB at 112 px)",
     )
     p.add_argument(
         "--threads",
