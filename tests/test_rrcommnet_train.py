@@ -205,6 +205,11 @@ def test_a_run_starts_from_another_runs_weights_at_another_crop_size(dataset_roo
     )
     with pytest.raises(ValueError, match=r"--init .*num_frames=16 \(checkpoint: 8\)"):
         train(other)
+    renamed = load_checkpoint(first / "last.pt")
+    renamed["class_names"] = list(reversed(renamed["class_names"]))
+    torch.save(renamed, tmp_path / "renamed.pt")
+    with pytest.raises(rdata.DatasetError, match="differ from those the checkpoint"):
+        train(_options(dataset_root, tmp_path / "w", init=str(tmp_path / "renamed.pt")))
     with pytest.raises(ValueError, match="--pretrained and --init exclude each other"):
         train(_options(dataset_root, tmp_path / "y", init="a.pt", pretrained="k.pth"))
     with pytest.raises(FileNotFoundError, match="checkpoint not found: nowhere.pt"):
