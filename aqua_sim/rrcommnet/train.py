@@ -186,18 +186,24 @@ INPUT_ONLY_FIELDS = (
 )
 
 
-def init_from_checkpoint(model: RRCommNet, path: str | Path, dataset) -> dict:
+def config_differences(
+    ours: RRCommNetConfig, theirs: RRCommNetConfig, *, label: str, ignore=()
+) -> list[str]:
+    """The fields where two model configs differ, as ``name=ours (label: theirs)``."""
+    return [
+        f"{f.name}={getattr(ours, f.name)!r} ({label}: {getattr(theirs, f.name)!r})"
+        for f in dataclasses.fields(RRCommNetConfig)
+        if f.name not in ignore and getattr(ours, f.name) != getattr(theirs, f.name)
+    ]
+
+
+def init_from_checkpoint(model: RRCommNet, path: str | Path, dataset: rdata.GestureDataset) -> dict:
     """Load an earlier run's weights into ``model``, which must be the same network (its
     input may differ, ``INPUT_ONLY_FIELDS``); returns the checkpoint."""
     ckpt = load_checkpoint(path)
     check_classes(ckpt["class_names"], dataset, path)
     then = RRCommNetConfig.from_dict(ckpt["config"])
-    differ = [
-        f"{f.name}={getattr(model.config, f.name)!r} (checkpoint: {getattr(then, f.name)!r})"
-        for f in dataclasses.fields(RRCommNetConfig)
-        if f.name not in INPUT_ONLY_FIELDS
-        and getattr(model.config, f.name) != getattr(then, f.name)
-    ]
+    differ = config_differences(model.config, then, label="checkpoint", ignore=INPUT_ONLY_FIELDS)
     if differ:
         raise ValueError(
             f"--init {path}: its network differs from this run's in {', '.join(differ)}; only "
@@ -425,11 +431,7 @@ def train(options: TrainOptions) -> dict:
         check_classes(ckpt["class_names"], dataset, last_path)
         stored = RRCommNetConfig.from_dict(ckpt["config"])
         if stored != config:
-            fields = [
-                f"{f.name}={getattr(config, f.name)!r} (run: {getattr(stored, f.name)!r})"
-                for f in dataclasses.fields(RRCommNetConfig)
-                if getattr(config, f.name) != getattr(stored, f.name)
-            ]
+            fields = config_differences(config, stored, label="run")
             raise ValueError(
                 f"cannot resume {last_path}: --model {options.model} differs from the run's "
                 f"model config in {', '.join(fields)}; a variant's default may have changed "
