@@ -82,6 +82,23 @@ def _add_phases_argument(p: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_runtime_arguments(p: argparse.ArgumentParser) -> None:
+    """--fp32, --device and --threads, shared by train, evaluate and predict."""
+    p.add_argument(
+        "--fp32",
+        action="store_true",
+        help="CPU: plain float32 instead of bfloat16 autocast, which is used only where the "
+        "CPU has bfloat16 kernels (AVX-512 and newer; CUDA always uses AMP)",
+    )
+    p.add_argument("--device", default="auto", help="auto (CUDA when present), cpu, cuda, cuda:N")
+    p.add_argument(
+        "--threads",
+        type=int,
+        default=0,
+        help="torch CPU threads (default 0: one per core; 1 is faster on a busy machine)",
+    )
+
+
 def _check_phases(config, phases: int, checkpoint) -> None:
     """``data.check_test_phases`` before any clip is read, naming the checkpoint."""
     from aqua_sim.rrcommnet import data as rdata
@@ -122,8 +139,16 @@ def register(subparsers) -> None:
         help="AdamW peak learning rate (default 1e-3 from scratch, 1e-4 with --pretrained or "
         "--init, the paper's fine-tuning rate)",
     )
-    p.add_argument("--weight-decay", type=float, default=0.01)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--weight-decay", type=float, default=0.01, help="AdamW weight decay (default 0.01)"
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="seeds the initial weights, the held-out validation waters and every epoch's "
+        "order, crops, flips, dropout and masks (default 0)",
+    )
     p.add_argument(
         "--val",
         default="heldout",
@@ -182,14 +207,8 @@ def register(subparsers) -> None:
         f"({variant_defaults('crop_px')}). Step time grows about with its square",
     )
     p.add_argument("--no-flip", action="store_true", help="no horizontal flips in training")
-    p.add_argument(
-        "--fp32",
-        action="store_true",
-        help="CPU: plain float32 instead of bfloat16 autocast, which is used only where the "
-        "CPU has bfloat16 kernels (AVX-512 and newer; CUDA always uses AMP)",
-    )
     p.add_argument("--no-channels-last", action="store_true", help="keep the default memory layout")
-    p.add_argument("--device", default="auto", help="auto (CUDA when present), cpu, cuda, cuda:N")
+    _add_runtime_arguments(p)
     p.add_argument(
         "--workers", type=int, default=1, help="DataLoader decoding processes (default 1)"
     )
@@ -198,12 +217,6 @@ def register(subparsers) -> None:
         action="store_true",
         help="keep decoded clips in memory after the first epoch (with --workers 0; about "
         "1.3 GB for 300 clips at the CPU variant's 64 px, 4 GB at 112 px)",
-    )
-    p.add_argument(
-        "--threads",
-        type=int,
-        default=0,
-        help="torch CPU threads (default 0: one per core; 1 is faster on a busy machine)",
     )
     p.add_argument("--pretrained", help="Kinetics 3D ResNeXt-101 weights (3D-ResNets-PyTorch .pth)")
     p.add_argument(
@@ -239,7 +252,9 @@ def register(subparsers) -> None:
         help="best.pt or last.pt of a run; repeat to compare models in one table",
     )
     p.add_argument("--data", required=True, help="dataset folder")
-    p.add_argument("--split", default="test", choices=("train", "test"))
+    p.add_argument(
+        "--split", default="test", choices=("train", "test"), help="split to score (default test)"
+    )
     p.add_argument(
         "--conditions",
         type=comma_list,
@@ -248,23 +263,12 @@ def register(subparsers) -> None:
         "(default: all), e.g. the default dataset's five test waters in a larger dataset",
     )
     p.add_argument("--out", help="report folder (default: <first run folder>/eval_<split>)")
-    p.add_argument(
-        "--fp32",
-        action="store_true",
-        help="CPU: float32 instead of bfloat16 autocast (used only where the CPU has the kernels)",
-    )
-    p.add_argument("--device", default="auto")
+    _add_runtime_arguments(p)
     p.add_argument(
         "--workers",
         type=int,
         default=0,
         help="decoding processes (default 0: decoding does not disturb the timings)",
-    )
-    p.add_argument(
-        "--threads",
-        type=int,
-        default=0,
-        help="torch CPU threads (default 0: one per core; 1 is faster on a busy machine)",
     )
     _add_phases_argument(p)
     p.add_argument(
@@ -273,7 +277,7 @@ def register(subparsers) -> None:
         help="also score the average of the checkpoints' message probabilities per clip, "
         "reported as one more model named 'ensemble' (needs two or more --checkpoint)",
     )
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(handler=_evaluate)
 
     p = subparsers.add_parser(
@@ -282,17 +286,10 @@ def register(subparsers) -> None:
         description="Print the recognised message and its probability.",
     )
     p.add_argument("clip", help="an MP4 clip")
-    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--checkpoint", required=True, help="best.pt or last.pt of a run")
     p.add_argument("--top", type=int, default=3, help="also list the top N messages (default 3)")
-    p.add_argument(
-        "--threads",
-        type=int,
-        default=0,
-        help="torch CPU threads (default 0: one per core; 1 is faster on a busy machine)",
-    )
     _add_phases_argument(p)
-    p.add_argument("--fp32", action="store_true")
-    p.add_argument("--device", default="auto")
+    _add_runtime_arguments(p)
     p.set_defaults(handler=_predict)
 
 
