@@ -75,6 +75,8 @@ def test_frame_cache_gives_the_same_samples(dataset_root):
             assert y == y0
             torch.testing.assert_close(x, x0, rtol=0, atol=0)
     assert cache.nbytes == sum(r.frames for r in records) * 55 * 55 * 3
+    size = dict(width=dataset.info["width"], height=dataset.info["height"])
+    assert cache.nbytes == rdata.FrameCache.expected_nbytes(records, crop_px=48, **size)
     whole = rdata.WholeClips(records, crop_px=48, cache=cache)[0][0]
     assert whole.shape == (records[0].frames, 55, 55, 3)
 

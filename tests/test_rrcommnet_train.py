@@ -167,6 +167,26 @@ def test_bad_runs_are_refused(dataset_root, tmp_path):
         train(_options(dataset_root, tmp_path / "b", batch_size=0))
 
 
+def test_cache_frames_that_cannot_fit_are_refused_before_decoding(
+    dataset_root, tmp_path, monkeypatch, capsys
+):
+    free = runtime.available_memory_bytes()
+    if Path("/proc/meminfo").is_file():
+        assert free is not None and free > 0
+    records = rdata.open_dataset(dataset_root).split("train")
+    need = sum(r.frames for r in records) * 55 * 55 * 3  # 48 px crops: 55 x 55 working frames
+    monkeypatch.setattr(runtime, "available_memory_bytes", lambda: need - 1)
+    decoded = []
+    monkeypatch.setattr(rdata.FrameCache, "frames", lambda self, r: decoded.append(r))
+    with pytest.raises(ValueError, match=r"--cache-frames: .* need about .* drop --cache-frames"):
+        train(_options(dataset_root, tmp_path / "r", cache_frames=True))
+    assert not decoded and not (tmp_path / "r" / "last.pt").exists()
+    monkeypatch.undo()
+    monkeypatch.setattr(runtime, "available_memory_bytes", lambda: need)
+    train(_options(dataset_root, tmp_path / "r", epochs=1, cache_frames=True))
+    assert f"{len(records)} clips of {dataset_root} at 48 px" in capsys.readouterr().err
+
+
 def test_a_run_starts_from_another_runs_weights_at_another_crop_size(dataset_root, tmp_path):
     first = tmp_path / "first"
     train(_options(dataset_root, first, epochs=1))  # the tiny variant's 48 px

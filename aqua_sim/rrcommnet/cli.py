@@ -216,7 +216,8 @@ def register(subparsers) -> None:
         "--cache-frames",
         action="store_true",
         help="keep decoded clips in memory after the first epoch (with --workers 0; about "
-        "1.3 GB for 300 clips at the CPU variant's 64 px, 4 GB at 112 px)",
+        "1.3 GB for 300 clips at the CPU variant's 64 px, 4 GB at 112 px); said at start, "
+        "and refused there when it exceeds the memory available",
     )
     p.add_argument("--pretrained", help="Kinetics 3D ResNeXt-101 weights (3D-ResNets-PyTorch .pth)")
     p.add_argument(

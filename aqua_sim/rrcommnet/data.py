@@ -611,6 +611,14 @@ class FrameCache:
     def nbytes(self) -> int:
         return sum(c.nbytes for c in self._clips.values())
 
+    @staticmethod
+    def expected_nbytes(
+        records: Sequence[ClipRecord], *, width: int, height: int, crop_px: int
+    ) -> int:
+        """Bytes the cache will hold once ``records`` (of ``width`` x ``height`` video) are in."""
+        w, h = working_size(width, height, crop_px)
+        return sum(r.frames for r in records) * w * h * 3
+
 
 class TrainClips(Dataset):
     """Training samples: random frames (a window or the whole clip), multi-scale crop and

@@ -62,6 +62,28 @@ def set_threads(threads: int) -> None:
         torch.set_num_threads(threads)
 
 
+def available_memory_bytes() -> int | None:
+    """Memory this process can still take: Linux's ``MemAvailable``, capped by a cgroup v2
+    limit where one is set (containers); None where neither can be read."""
+    limits = []
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    limits.append(int(line.split()[1]) * 1024)
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        with open("/sys/fs/cgroup/memory.max") as f:
+            limit = f.read().strip()
+        if limit != "max":
+            with open("/sys/fs/cgroup/memory.current") as f:
+                limits.append(int(limit) - int(f.read().strip()))
+    except (OSError, ValueError):
+        pass
+    return min(limits) if limits else None
+
+
 def pick_device(requested: str = "auto") -> torch.device:
     """``auto`` is CUDA when present, else the CPU; ``cpu`` / ``cuda`` / ``cuda:N`` as given."""
     if requested == "auto":

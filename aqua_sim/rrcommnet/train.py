@@ -352,6 +352,30 @@ def _check_resume(options: TrainOptions, ckpt: dict, path: Path) -> None:
         )
 
 
+def check_cache_fits(dataset, records, *, crop_px: int) -> None:
+    """Before any clip is decoded: say what ``--cache-frames`` will hold, and refuse it when
+    that alone exceeds the memory available now (an out-of-memory kill would come only after
+    the first epoch's decoding, many minutes in)."""
+    width, height = dataset.info.get("width"), dataset.info.get("height")
+    if not (isinstance(width, int) and isinstance(height, int)):
+        return  # not written by generate.py: the frame size is not known before decoding
+    need = rdata.FrameCache.expected_nbytes(records, width=width, height=height, crop_px=crop_px)
+    free = runtime.available_memory_bytes()
+    where = f"{len(records)} clips of {dataset.root} at {crop_px} px"
+    if free is not None and need > free:
+        raise ValueError(
+            f"--cache-frames: the decoded frames of {where} need about {_size(need)}, but "
+            f"{_size(free)} is available; drop --cache-frames (and decode every epoch "
+            "with --workers 1) or use a smaller --crop-px"
+        )
+    free_text = f", {_size(free)} available" if free is not None else ""
+    print(f"--cache-frames: {where} take about {_size(need)}{free_text}", file=sys.stderr)
+
+
+def _size(nbytes: int) -> str:
+    return f"{nbytes / 1e9:.1f} GB" if nbytes >= 1e8 else f"{nbytes / 1e6:.1f} MB"
+
+
 def train(options: TrainOptions) -> dict:
     """Run (or resume) training as ``options`` say; returns a summary of the run."""
     options.validate()
@@ -397,7 +421,10 @@ def train(options: TrainOptions) -> dict:
     )
 
     sampler = rdata.EpochSampler(len(train_records), seed=options.seed)
-    cache = rdata.FrameCache(crop_px=config.crop_px) if options.cache_frames else None
+    cache = None
+    if options.cache_frames:
+        check_cache_fits(dataset, train_records + val_records, crop_px=config.crop_px)
+        cache = rdata.FrameCache(crop_px=config.crop_px)
     train_set = rdata.TrainClips.for_model(
         train_records,
         dataset.classes,
