@@ -127,6 +127,34 @@ def test_masking_only_in_training_and_never_the_classification_token():
     assert torch.equal(head(features), head(features))
 
 
+def test_masking_leaves_at_least_one_feature_step_visible():
+    config = get_config("rrcommnet-tiny", num_classes=3, mask_prob=0.5, num_frames=32)
+    assert config.feature_steps == 4
+    guarded = build_rrcommnet(config=config).head.train()
+    legacy = build_rrcommnet(config=dataclasses.replace(config, mask_keep_one=False)).head.train()
+    cpu = torch.device("cpu")
+    torch.manual_seed(0)
+    kept = guarded.sample_key_keep(4000, 4, cpu)[:, 1:]
+    torch.manual_seed(0)
+    old = legacy.sample_key_keep(4000, 4, cpu)[:, 1:]
+    blind = ~old.any(dim=1)  # about 0.5^4 of the inputs had every step masked
+    assert 150 < int(blind.sum()) < 350
+    assert kept.any(dim=1).all() and (kept[blind].sum(dim=1) == 1).all()
+    assert torch.equal(kept[~blind], old[~blind])  # the same draws: other masks unchanged
+    # rrcommnet-tiny at its 8 frames has one feature step, as rrcommnet-cpu at 16: never hidden.
+    one_step = get_config("rrcommnet-tiny", num_classes=3, mask_prob=0.5)
+    assert one_step.feature_steps == 1
+    head = build_rrcommnet(config=one_step).head.train()
+    assert head.sample_key_keep(100, 1, cpu).all()
+
+
+def test_checkpoints_from_before_the_masking_guard_keep_their_masking():
+    stored = get_config("rrcommnet-tiny", num_classes=3).to_dict()
+    assert RRCommNetConfig.from_dict(stored).mask_keep_one
+    del stored["mask_keep_one"]
+    assert not RRCommNetConfig.from_dict(stored).mask_keep_one
+
+
 def test_clip_longer_than_the_model_is_refused():
     config = get_config("rrcommnet-tiny", num_classes=3)
     model = build_rrcommnet(config=config).eval()

@@ -167,6 +167,19 @@ def test_bad_runs_are_refused(dataset_root, tmp_path):
         train(_options(dataset_root, tmp_path / "b", batch_size=0))
 
 
+def test_a_run_begun_before_the_masking_guard_resumes_without_it(dataset_root, tmp_path, capsys):
+    out = tmp_path / "old"
+    train(_options(dataset_root, out, stop_after=1))
+    ckpt = load_checkpoint(out / "last.pt")
+    assert ckpt["config"]["mask_keep_one"] is True
+    del ckpt["config"]["mask_keep_one"]  # as written before the field existed
+    torch.save(ckpt, out / "last.pt")
+    train(_options(dataset_root, out, resume=True, stop_after=2))
+    assert "resuming with the run's mask_keep_one=False" in capsys.readouterr().err
+    model, _ = model_from_checkpoint(load_checkpoint(out / "last.pt"))
+    assert model.config.mask_keep_one is False and model.head.mask_keep_one is False
+
+
 def test_cache_frames_that_cannot_fit_are_refused_before_decoding(
     dataset_root, tmp_path, monkeypatch, capsys
 ):

@@ -53,6 +53,10 @@ class RRCommNetConfig:
     ffn_width: int = 2048
     dropout: float = 0.1
     mask_prob: float = 0.1
+    # A training input whose feature steps are all drawn masked keeps the one with the largest
+    # draw visible: with few steps (one for rrcommnet-cpu at 16 frames) masking would otherwise
+    # leave the classification token nothing to read, a mask_prob share of every batch wasted.
+    mask_keep_one: bool = True
     # Input: num_frames frames taken every frame_step-th frame of the source, square crops.
     num_frames: int = 64
     frame_step: int = 1
@@ -110,12 +114,18 @@ class RRCommNetConfig:
 
     @classmethod
     def from_dict(cls, values: dict) -> RRCommNetConfig:
+        """The config stored in a checkpoint; fields it predates take what such runs did."""
         known = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(values) - known)
         if unknown:
             raise ValueError(f"unknown RRCommNet config fields: {unknown}")
         fixed = {k: tuple(v) if isinstance(v, list) else v for k, v in values.items()}
-        return cls(**fixed)
+        return cls(**{**LEGACY_CONFIG_VALUES, **fixed})
+
+
+# What runs did before a config field existed, where that differs from the field's default:
+# checkpoints written then lack the field, and from_dict gives them this value.
+LEGACY_CONFIG_VALUES = {"mask_keep_one": False}
 
 
 # Named variants. The CPU variant keeps the ResNeXt design (stem, four stages, cardinality 32,
@@ -290,13 +300,14 @@ class BertHead(nn.Module):
     """Classification token + positional embedding + one transformer block + linear scores.
 
     In training mode each feature position (never the classification token) is hidden from
-    attention with probability ``mask_prob``, BERT-style, so the head cannot lean on one step.
+    attention with probability ``mask_prob``, BERT-style, so the head cannot lean on one step;
+    with ``mask_keep_one`` at least one stays visible.
     """
 
     def __init__(self, config: RRCommNetConfig):
         super().__init__()
         c = config
-        self.mask_prob = c.mask_prob
+        self.mask_prob, self.mask_keep_one = c.mask_prob, c.mask_keep_one
         self.cls_token = nn.Parameter(torch.empty(1, 1, c.d_model))
         self.pos_embedding = nn.Parameter(torch.empty(1, c.feature_steps + 1, c.d_model))
         nn.init.normal_(self.cls_token, std=0.02)
@@ -311,7 +322,11 @@ class BertHead(nn.Module):
         """Which positions may be attended to: None (all) in eval mode, random in training."""
         if not self.training or self.mask_prob == 0.0:
             return None
-        keep_features = torch.rand(batch, steps, device=device) >= self.mask_prob
+        draw = torch.rand(batch, steps, device=device)
+        keep_features = draw >= self.mask_prob
+        if self.mask_keep_one:  # no extra random draw: other inputs' masks stay as they were
+            none = ~keep_features.any(dim=1)
+            keep_features[none, draw[none].argmax(dim=1)] = True
         keep_cls = torch.ones(batch, 1, dtype=torch.bool, device=device)
         return torch.cat([keep_cls, keep_features], dim=1)
 

@@ -183,6 +183,7 @@ INPUT_ONLY_FIELDS = (
     "frame_step",
     "dropout",
     "mask_prob",
+    "mask_keep_one",
 )
 
 
@@ -376,6 +377,31 @@ def _size(nbytes: int) -> str:
     return f"{nbytes / 1e9:.1f} GB" if nbytes >= 1e8 else f"{nbytes / 1e6:.1f} MB"
 
 
+# Config fields a resumed run keeps from its checkpoint whatever the variant now says: they
+# shape no tensor and no option sets them, so a run begun before they existed goes on as it began.
+KEPT_ON_RESUME = ("mask_keep_one",)
+
+
+def _resumed_config(
+    config: RRCommNetConfig, ckpt: dict, path: Path, *, model_name: str
+) -> RRCommNetConfig:
+    """``config`` with the run's ``KEPT_ON_RESUME`` values; refused if anything else differs."""
+    stored = RRCommNetConfig.from_dict(ckpt["config"])
+    kept = {name: getattr(stored, name) for name in KEPT_ON_RESUME}
+    for name, value in kept.items():
+        if value != getattr(config, name):
+            print(f"resuming with the run's {name}={value!r}", file=sys.stderr)
+    config = dataclasses.replace(config, **kept)
+    if stored != config:
+        fields = config_differences(config, stored, label="run")
+        raise ValueError(
+            f"cannot resume {path}: --model {model_name} differs from the run's "
+            f"model config in {', '.join(fields)}; a variant's default may have changed "
+            "since the run began: pass the run's value (--input-norm, --temporal-sampling)"
+        )
+    return config
+
+
 def train(options: TrainOptions) -> dict:
     """Run (or resume) training as ``options`` say; returns a summary of the run."""
     options.validate()
@@ -399,6 +425,12 @@ def train(options: TrainOptions) -> dict:
     amp_dtype = runtime.autocast_dtype(device, cpu_bf16=options.bf16)
     if device.type == "cpu" and options.bf16 and amp_dtype is None:
         print("this CPU has no bfloat16 kernels (oneDNN): training in float32", file=sys.stderr)
+    ckpt = None
+    if options.resume:
+        ckpt = load_checkpoint(last_path)
+        _check_resume(options, ckpt, last_path)
+        check_classes(ckpt["class_names"], dataset, last_path)
+        config = _resumed_config(config, ckpt, last_path, model_name=options.model)
 
     model = build_rrcommnet(config=config)
     if options.pretrained and not options.resume:
@@ -452,18 +484,7 @@ def train(options: TrainOptions) -> dict:
     scaler = torch.amp.GradScaler(device.type, enabled=amp_dtype == torch.float16)
 
     start_epoch, best_val, history = 0, -1.0, []
-    if options.resume:
-        ckpt = load_checkpoint(last_path)
-        _check_resume(options, ckpt, last_path)
-        check_classes(ckpt["class_names"], dataset, last_path)
-        stored = RRCommNetConfig.from_dict(ckpt["config"])
-        if stored != config:
-            fields = config_differences(config, stored, label="run")
-            raise ValueError(
-                f"cannot resume {last_path}: --model {options.model} differs from the run's "
-                f"model config in {', '.join(fields)}; a variant's default may have changed "
-                "since the run began: pass the run's value (--input-norm, --temporal-sampling)"
-            )
+    if ckpt is not None:
         model.load_state_dict(ckpt["model"])
         optimizer.load_state_dict(ckpt["optimizer"])
         scheduler.load_state_dict(ckpt["scheduler"])
