@@ -165,6 +165,18 @@ def test_frames_sets_the_inputs_length_and_the_test_protocol_follows(dataset_roo
     assert not torch.allclose(reval.predict_frames(model, read, classes=classes)[0], whole)
 
 
+def test_keep_time_stages_reaches_the_checkpoint_and_the_test_protocol(dataset_root, tmp_path):
+    """--keep-time-stages 2 on the tiny variant's 8 frames leaves 4 feature steps, not 1; the
+    model rebuilt from the checkpoint has them and scores a clip."""
+    model, classes, frames = _cli_trained_tiny(dataset_root, tmp_path, "--keep-time-stages", "2")
+    assert (model.config.keep_time_stages, model.config.feature_steps) == (2, 4)
+    with torch.no_grad():
+        steps = model.features(torch.zeros(1, 8, 3, 48, 48)).shape[1]
+    assert steps == 4
+    probs, _, _ = reval.predict_frames(model, torch.from_numpy(frames), classes=classes)
+    assert probs.shape == (len(classes),) and torch.isclose(probs.sum(), torch.tensor(1.0))
+
+
 def test_summary_metrics_by_hand():
     classes = ["A", "B", "C", "D"]
     p = [

@@ -41,7 +41,8 @@ def expected_parameters(c: RRCommNetConfig) -> int:
             total += _bottleneck_params(cin, inner, cout, c.cardinality, stride)
             cin = cout
     d, f = c.d_model, c.ffn_width
-    steps = -(-c.num_frames // 2 ** len(c.blocks_per_stage))  # ceil halving per stride
+    halvings = len(c.blocks_per_stage) - c.keep_time_stages
+    steps = -(-c.num_frames // 2**halvings)  # ceil halving per time stride
     total += d + (steps + 1) * d  # classification token, positional embedding
     total += 2 * 2 * d  # two layer norms
     total += 3 * d * d + 3 * d + d * d + d  # q, k, v and output projections
@@ -105,6 +106,27 @@ def test_features_are_one_normalised_vector_per_time_step():
         )
     assert features.shape == (1, config.feature_steps, config.d_model)
     torch.testing.assert_close(features.norm(dim=-1), torch.ones(1, config.feature_steps))
+
+
+@pytest.mark.parametrize("keep, steps", [(0, 1), (1, 2), (2, 4), (4, 16)])
+def test_keeping_time_in_the_last_stages_leaves_more_feature_steps(keep, steps):
+    """rrcommnet-cpu at 16 frames: each layer that keeps time doubles the BERT head's input."""
+    config = get_config("rrcommnet-cpu", num_classes=3, num_frames=16, keep_time_stages=keep)
+    assert config.feature_steps == steps
+    assert count_parameters(_meta_model(config)) == expected_parameters(config)
+    torch.manual_seed(0)
+    model = build_rrcommnet(config=config).eval()
+    with torch.no_grad():
+        features = model.features(torch.randn(1, 16, 3, 32, 32))
+    assert features.shape == (1, steps, config.d_model)
+    # Only the positional embedding depends on it: backbone weights load across settings.
+    plain = build_rrcommnet(config=dataclasses.replace(config, keep_time_stages=0))
+    plain.backbone.load_state_dict(model.backbone.state_dict())
+
+
+def test_keep_time_stages_out_of_range_is_refused():
+    with pytest.raises(ValueError, match=r"keep_time_stages must lie in 0\.\.4"):
+        get_config("rrcommnet-cpu", num_classes=3, keep_time_stages=5)
 
 
 def test_masking_only_in_training_and_never_the_classification_token():

@@ -206,6 +206,15 @@ def register(subparsers) -> None:
         help=f"side of the square input crops in pixels; default: the variant's "
         f"({variant_defaults('crop_px')}). Step time grows about with its square",
     )
+    p.add_argument(
+        "--keep-time-stages",
+        type=int,
+        metavar="N",
+        help="the last N of the backbone's time-halving layers (stem pool, first block of "
+        "stages 2-4) keep every time step, so the BERT head attends over more feature steps "
+        "(rrcommnet-cpu at 16 frames: 1 step with 0, 2 with 1, 4 with 2; the later stages "
+        "then cost more); default 0, Hara's ResNeXt",
+    )
     p.add_argument("--no-flip", action="store_true", help="no horizontal flips in training")
     p.add_argument("--no-channels-last", action="store_true", help="keep the default memory layout")
     _add_runtime_arguments(p)
@@ -335,6 +344,7 @@ def _train(args: argparse.Namespace) -> int:
                 ("temporal_sampling", args.temporal_sampling),
                 ("num_frames", args.frames),
                 ("crop_px", args.crop_px),
+                ("keep_time_stages", args.keep_time_stages),
             )
             if value is not None
         },

@@ -45,6 +45,11 @@ class RRCommNetConfig:
     inner_widths: tuple[int, ...] = (128, 256, 512, 1024)
     out_widths: tuple[int, ...] = (256, 512, 1024, 2048)
     cardinality: int = 32
+    # How many of the last time-halving layers (the stem max-pool, then the first block of
+    # every stage but the first) keep every time step: temporal stride 1 there, so the BERT
+    # head attends over more feature steps (rrcommnet-cpu at 16 frames: 1, 2, 4 for 0, 1, 2).
+    # 0 is Hara's ResNeXt; the weights' shapes do not depend on it.
+    keep_time_stages: int = 0
     # The last bottleneck is replaced by one that maps to d_model channels (authors' code).
     head_block_inner_width: int = 256
     # BERT head.
@@ -72,6 +77,11 @@ class RRCommNetConfig:
             )
         if any(n < 1 for n in self.blocks_per_stage):
             raise ValueError(f"every stage needs at least one block: {self.blocks_per_stage}")
+        if not 0 <= self.keep_time_stages <= stages:
+            raise ValueError(
+                f"keep_time_stages must lie in 0..{stages} (the time-halving layers of "
+                f"{stages} stages), got {self.keep_time_stages}"
+            )
         for width in (*self.inner_widths, self.head_block_inner_width):
             if width % self.cardinality:
                 raise ValueError(
@@ -102,11 +112,17 @@ class RRCommNetConfig:
         return self.num_frames * self.frame_step
 
     @property
+    def time_strides(self) -> tuple[int, ...]:
+        """Temporal stride of the stem max-pool, then of the first block of stages 2, 3, ..."""
+        halving = len(self.blocks_per_stage) - self.keep_time_stages
+        return tuple(2 if layer < halving else 1 for layer in range(len(self.blocks_per_stage)))
+
+    @property
     def feature_steps(self) -> int:
-        """Time steps left after the backbone: the stem pool and stages 2-4 halve time (ceil)."""
+        """Time steps left after the backbone: each stride-2 layer halves time (ceil)."""
         steps = self.num_frames
-        for _ in range(len(self.blocks_per_stage)):  # max-pool, then every stage but the first
-            steps = (steps + 1) // 2
+        for stride in self.time_strides:
+            steps = (steps + stride - 1) // stride
         return steps
 
     def to_dict(self) -> dict:
@@ -182,7 +198,15 @@ def get_config(name: str, *, num_classes: int, **overrides) -> RRCommNetConfig:
 class Bottleneck(nn.Module):
     """ResNeXt bottleneck: 1x1x1 reduce, grouped 3x3x3 (strided), 1x1x1 expand, + shortcut."""
 
-    def __init__(self, *, in_ch: int, inner_ch: int, out_ch: int, cardinality: int, stride: int):
+    def __init__(
+        self,
+        *,
+        in_ch: int,
+        inner_ch: int,
+        out_ch: int,
+        cardinality: int,
+        stride: int | tuple[int, int, int],
+    ):
         super().__init__()
         self.conv1 = nn.Conv3d(in_ch, inner_ch, 1, bias=False)
         self.bn1 = nn.BatchNorm3d(inner_ch)
@@ -194,7 +218,7 @@ class Bottleneck(nn.Module):
         self.bn3 = nn.BatchNorm3d(out_ch)
         self.relu = nn.ReLU(inplace=True)
         self.downsample = None
-        if stride != 1 or in_ch != out_ch:  # projection shortcut (Hara's type B)
+        if stride not in (1, (1, 1, 1)) or in_ch != out_ch:  # projection shortcut (Hara's B)
             self.downsample = nn.Sequential(
                 nn.Conv3d(in_ch, out_ch, 1, stride=stride, bias=False), nn.BatchNorm3d(out_ch)
             )
@@ -216,7 +240,8 @@ class ResNeXt3DBackbone(nn.Module):
         self.conv1 = nn.Conv3d(3, c.stem_channels, 7, stride=(1, 2, 2), padding=3, bias=False)
         self.bn1 = nn.BatchNorm3d(c.stem_channels)
         self.relu = nn.ReLU(inplace=True)
-        self.maxpool = nn.MaxPool3d(3, stride=2, padding=1)
+        time_strides = c.time_strides
+        self.maxpool = nn.MaxPool3d(3, stride=(time_strides[0], 2, 2), padding=1)
         in_ch = c.stem_channels
         last_stage = len(c.blocks_per_stage) - 1
         for stage, num_blocks in enumerate(c.blocks_per_stage):
@@ -226,7 +251,7 @@ class ResNeXt3DBackbone(nn.Module):
                 inner, out = c.inner_widths[stage], c.out_widths[stage]
                 if is_head_block:
                     inner, out = c.head_block_inner_width, c.d_model
-                stride = 2 if stage > 0 and index == 0 else 1
+                stride = (time_strides[stage], 2, 2) if stage > 0 and index == 0 else 1
                 blocks.append(
                     Bottleneck(
                         in_ch=in_ch,
