@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 import sys
+from pathlib import Path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -42,7 +43,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--save",
         metavar="FILE.npz",
         default=None,
-        help="save the trajectory of a single gesture as .npz",
+        help="save the trajectory of a single gesture as .npz (ground truth and qpos; "
+        "'.npz' is appended when missing)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON line per gesture")
     p.set_defaults(handler=run)
@@ -120,5 +122,17 @@ def run(args: argparse.Namespace) -> int:
                 f"{paper:6.2f} {d_err:+5.1f}%  {spins}"
             )
         if args.save:
-            np.savez_compressed(args.save, **traj.ground_truth(), qpos=traj.qpos)
+            save_trajectory(args.save, traj)
     return 1 if failed else 0
+
+
+def save_trajectory(path: str, traj) -> Path:
+    """Write ``traj``'s ground truth and qpos to ``path`` (+ ``.npz``) whole or not at all."""
+    import numpy as np
+
+    from aqua_sim.dataset_files import atomic_open
+
+    dest = Path(path if path.endswith(".npz") else f"{path}.npz")
+    with atomic_open(dest, "wb") as f:
+        np.savez_compressed(f, **traj.ground_truth(), qpos=traj.qpos)
+    return dest

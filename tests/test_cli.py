@@ -135,3 +135,14 @@ def test_list_names_every_message_and_condition(capsys):
         assert f" {gid} " in out
     for cid in load_conditions():
         assert f"  {cid} " in out
+
+
+def test_simulate_save_writes_the_trajectory_whole(capsys, tmp_path):
+    import numpy as np
+
+    code, out, _ = _run(capsys, "simulate", "yes", "--save", str(tmp_path / "yes"))
+    assert code == 0 and "yes" in out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["yes.npz"]  # no temporary left
+    with np.load(tmp_path / "yes.npz") as saved:
+        assert saved["qpos"].ndim == 2 and saved["qpos"].shape[1] == 7 + 6
+        assert len(saved["qpos"]) == len(saved[sorted(k for k in saved if k != "qpos")[0]])

@@ -266,6 +266,7 @@ def test_cli_evaluate_writes_the_report(checkpoint, dataset_root, tmp_path, caps
     table = (out / "table.md").read_text().splitlines()
     assert len(table) == 2 + 15 + 1  # header, rule, 15 messages, overall
     assert table[-1].startswith("| **Overall** |")
+    assert not list(out.rglob(".*.tmp"))  # every report file was renamed into place
 
 
 def test_ensemble_averages_the_probabilities_by_hand():

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from aqua_sim.dataset_cli import comma_list
+from aqua_sim.dataset_files import write_text
 
 
 class VariantInputs(NamedTuple):
@@ -433,8 +434,9 @@ def _evaluate(args: argparse.Namespace) -> int:
         if args.ensemble:
             report(unique("ensemble"), reval.ensemble(members), classes, args.checkpoint)
         table = reval.table_iii(results)
-        (out / "table.md").write_text(table)
-        (out / "summary.json").write_text(
+        write_text(out / "table.md", table)
+        write_text(
+            out / "summary.json",
             json.dumps(
                 {
                     n: {
@@ -446,7 +448,7 @@ def _evaluate(args: argparse.Namespace) -> int:
                 },
                 indent=2,
             )
-            + "\n"
+            + "\n",
         )
     except (OSError, ValueError) as exc:
         return _user_error(exc)

@@ -27,6 +27,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader
 
+from aqua_sim.dataset_files import atomic_open, write_text
 from aqua_sim.rrcommnet import data as rdata
 from aqua_sim.rrcommnet import runtime
 from aqua_sim.rrcommnet.model import RRCommNet
@@ -285,18 +286,18 @@ def save_confusion_png(matrix, classes, path: Path, *, title: str) -> None:
                 )
     fig.colorbar(image, ax=ax, fraction=0.046, pad=0.04, label="share of the true message's clips")
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=120)
+    with atomic_open(path, "wb") as f:
+        fig.savefig(f, dpi=120, format="png")
     plt.close(fig)
 
 
 def write_report(summary: dict, out: Path, *, name: str) -> None:
     """``metrics.json``, ``confusion.json``, ``confusion.png`` and ``conditions.md`` (per water)
-    of one model under ``out``."""
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "metrics.json").write_text(json.dumps(summary, indent=2) + "\n")
-    (out / "conditions.md").write_text(condition_table(summary))
-    (out / "confusion.json").write_text(
+    of one model under ``out``; each file appears whole or not at all."""
+    write_text(out / "metrics.json", json.dumps(summary, indent=2) + "\n")
+    write_text(out / "conditions.md", condition_table(summary))
+    write_text(
+        out / "confusion.json",
         json.dumps(
             {
                 "classes": summary["classes"],
@@ -306,7 +307,7 @@ def write_report(summary: dict, out: Path, *, name: str) -> None:
             },
             indent=2,
         )
-        + "\n"
+        + "\n",
     )
     acc = summary["overall"]["accuracy"]
     save_confusion_png(
