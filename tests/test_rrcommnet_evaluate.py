@@ -207,6 +207,12 @@ def test_summary_metrics_by_hand():
         "| lake | 1 | 100.00 | 0.700 | A (1 of 1) | - |",
         "| pool | 2 | 0.00 | 0.125 | B (1 of 2) | - |",
     ]
+    assert reval.error_table(s).splitlines()[2:] == [
+        "| a2 | pool | A | B | 0.200 | 0.500 |",
+        "| b1 | pool | B | D | 0.050 | 0.600 |",
+        "",
+        "2 of 3 clips misclassified.",
+    ]
     s["waters"] = {"lake": "lake, Jerlov 9C"}
     assert rdata.water_summary({}, "lake") == ""  # a dataset that does not record its waters
     assert reval.condition_table(s).splitlines()[2].endswith("| A (1 of 1) | lake, Jerlov 9C |")
@@ -261,6 +267,12 @@ def test_cli_evaluate_writes_the_report(checkpoint, dataset_root, tmp_path, caps
             f"camera {low:.1f}-{high:.1f} m" in line
             and line in (out / name / "conditions.md").read_text()
         )
+    errors = (out / name / "errors.md").read_text().splitlines()
+    wrong = [c for c in metrics["clips"] if c["predicted"] != c["label_id"]]
+    assert len(errors) == 2 + len(wrong) + 2  # header, rule, a row per error, blank, count
+    assert errors[-1] == f"{len(wrong)} of 6 clips misclassified."
+    for c in wrong:
+        assert any(row.startswith(f"| {c['rel_path']} | {c['condition']} |") for row in errors)
     image = matplotlib.image.imread(out / name / "confusion.png")
     assert image.ndim == 3 and image.shape[0] > 300
     table = (out / "table.md").read_text().splitlines()

@@ -253,8 +253,8 @@ def register(subparsers) -> None:
         description="Score every clip of a split: consecutive windows (one input over the "
         "whole clip, or --phases of them, for a model trained with --temporal-sampling whole), "
         "10 crops each, averaged scores, softmax. Writes metrics.json, confusion.json, "
-        "confusion.png and conditions.md (per water) per checkpoint and a Table III-style "
-        "table.md.",
+        "confusion.png, conditions.md (per water) and errors.md (the misclassified clips) per "
+        "checkpoint and a Table III-style table.md.",
     )
     p.add_argument(
         "--checkpoint",

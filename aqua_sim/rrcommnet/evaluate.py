@@ -254,6 +254,26 @@ def condition_table(summary: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def error_table(summary: dict) -> str:
+    """Markdown list of the misclassified clips, by water: the true message, the answer, and
+    the probabilities of both, so the errors left can be looked up and watched."""
+    classes = summary["classes"]
+    lines = [
+        "| clip | condition | true message | predicted | p(true) | p(predicted) |",
+        "|:---|:---|:---|:---|---:|---:|",
+    ]
+    wrong = [c for c in summary["clips"] if c["predicted"] != c["label_id"]]
+    for c in sorted(wrong, key=lambda c: (c["condition"], c["rel_path"])):
+        probs = c["probabilities"]
+        lines.append(
+            f"| {c['rel_path']} | {c['condition'] or '-'} | {classes[c['label_id']]} | "
+            f"{classes[c['predicted']]} | {probs[c['label_id']]:.3f} | "
+            f"{probs[c['predicted']]:.3f} |"
+        )
+    total = len(summary["clips"])
+    return "\n".join(lines) + f"\n\n{len(wrong)} of {total} clips misclassified.\n"
+
+
 def save_confusion_png(matrix, classes, path: Path, *, title: str) -> None:
     """Row-normalised confusion matrix with counts, true message down, predicted across."""
     import matplotlib
@@ -292,10 +312,12 @@ def save_confusion_png(matrix, classes, path: Path, *, title: str) -> None:
 
 
 def write_report(summary: dict, out: Path, *, name: str) -> None:
-    """``metrics.json``, ``confusion.json``, ``confusion.png`` and ``conditions.md`` (per water)
-    of one model under ``out``; each file appears whole or not at all."""
+    """``metrics.json``, ``confusion.json``, ``confusion.png``, ``conditions.md`` (per water) and
+    ``errors.md`` (the misclassified clips) of one model under ``out``; each file appears whole
+    or not at all."""
     write_text(out / "metrics.json", json.dumps(summary, indent=2) + "\n")
     write_text(out / "conditions.md", condition_table(summary))
+    write_text(out / "errors.md", error_table(summary))
     write_text(
         out / "confusion.json",
         json.dumps(
