@@ -260,6 +260,11 @@ def test_ten_crop_test_batch():
     torch.testing.assert_close(batch[3], clip[..., 16:, 48:])  # bottom-right corner
     torch.testing.assert_close(batch[4], clip[..., 8:120, 24:136])  # centre
     torch.testing.assert_close(batch[5:], batch[:5].flip(-1))  # the same five, mirrored
+    unmirrored = rdata.TenCropTransform(crop_px=112, crops=5)(frames)
+    assert unmirrored.shape == (5, 64, 3, 112, 112)
+    torch.testing.assert_close(unmirrored, batch[:5])
+    with pytest.raises(ValueError, match=r"crops must be one of \(10, 5\), got 7"):
+        rdata.TenCropTransform(crop_px=112, crops=7)
 
 
 def test_working_size_keeps_the_aspect():

@@ -90,6 +90,11 @@ def test_flipped_crops_credit_the_mirror_partner():
         model, _left_bright_frames(), classes=["DANGER", "YES", "COLLECT_DATA"]
     )
     torch.testing.assert_close(probs[0], probs[2])
+    # With the 5 unmirrored crops only, nothing cancels: the left-bright evidence stands.
+    probs, _, _ = reval.predict_frames(
+        model, _left_bright_frames(), classes=["DANGER", "YES", "COLLECT_DATA"], crops=5
+    )
+    assert probs.argmax() == 0 and probs[0] > 0.99
 
 
 def _cli_trained_tiny(dataset_root, tmp_path, *flags):
@@ -238,7 +243,7 @@ def test_cli_evaluate_writes_the_report(checkpoint, dataset_root, tmp_path, caps
     name = checkpoint.parent.name
     metrics = json.loads((out / name / "metrics.json").read_text())
     clips = metrics["clips"]
-    assert len(clips) == 6 and metrics["phases"] == 1
+    assert len(clips) == 6 and metrics["phases"] == 1 and metrics["crops"] == 10
     # The overall figures are those of the per-clip predictions.
     correct = [c["predicted"] == c["label_id"] for c in clips]
     assert metrics["overall"]["accuracy"] == pytest.approx(np.mean(correct))

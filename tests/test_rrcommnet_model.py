@@ -9,6 +9,7 @@ import torch
 from rrcommnet_fixtures import one_torch_thread  # noqa: F401 - autouse fixture
 
 from aqua_sim.rrcommnet import cli as rcli
+from aqua_sim.rrcommnet import data as rdata
 from aqua_sim.rrcommnet.model import (
     INPUT_NORMS,
     TEMPORAL_SAMPLINGS,
@@ -220,6 +221,7 @@ def test_cli_lists_the_variants():
     )
     assert rcli.INPUT_NORMS == INPUT_NORMS
     assert rcli.TEMPORAL_SAMPLINGS == TEMPORAL_SAMPLINGS
+    assert rcli.TEST_CROPS == rdata.TEST_CROPS
 
 
 # --- pretrained weights in the 3D-ResNets-PyTorch layout ---------------------------------------

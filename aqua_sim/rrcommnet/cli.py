@@ -36,6 +36,7 @@ VARIANT_INPUTS = {
 MODEL_NAMES = tuple(VARIANT_INPUTS)
 INPUT_NORMS = ("dataset", "clip")
 TEMPORAL_SAMPLINGS = ("window", "whole")
+TEST_CROPS = (10, 5)  # data.TEST_CROPS
 _DEFAULT_MODEL = "rrcommnet-cpu"
 
 
@@ -80,6 +81,18 @@ def _add_phases_argument(p: argparse.ArgumentParser) -> None:
         help="models trained with --temporal-sampling whole: score K inputs per clip, input k "
         "taking the frame at (k + 0.5) / K of every segment, scores averaged (default 1: the "
         "middle frames only); K times the inference time",
+    )
+
+
+def _add_crops_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--crops",
+        type=int,
+        choices=TEST_CROPS,
+        default=10,
+        help="test crops per input: 10 (the paper's: four corners, centre and their mirror "
+        "images) or 5 (without the mirror images, which a model trained with flips of the "
+        "mirror-safe messages only has never seen for the others); default 10",
     )
 
 
@@ -282,6 +295,7 @@ def register(subparsers) -> None:
         help="decoding processes (default 0: decoding does not disturb the timings)",
     )
     _add_phases_argument(p)
+    _add_crops_argument(p)
     p.add_argument(
         "--ensemble",
         action="store_true",
@@ -300,6 +314,7 @@ def register(subparsers) -> None:
     p.add_argument("--checkpoint", required=True, help="best.pt or last.pt of a run")
     p.add_argument("--top", type=int, default=3, help="also list the top N messages (default 3)")
     _add_phases_argument(p)
+    _add_crops_argument(p)
     _add_runtime_arguments(p)
     p.set_defaults(handler=_predict)
 
@@ -399,7 +414,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         def report(name: str, predictions, classes, checkpoint) -> None:
             summary = reval.summarize(predictions, classes)
             summary["checkpoint"], summary["split"] = checkpoint, args.split
-            summary["phases"] = args.phases
+            summary["phases"], summary["crops"] = args.phases, args.crops
             summary["conditions"] = conditions
             summary["waters"] = waters
             reval.write_report(summary, out / name, name=name)
@@ -428,6 +443,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             workers=args.workers,
             progress=not args.no_progress,
             phases=args.phases,
+            crops=args.crops,
         )
         for name, predictions, path in zip(names, members, args.checkpoint, strict=True):
             report(name, predictions, classes, str(path))
@@ -443,6 +459,7 @@ def _evaluate(args: argparse.Namespace) -> int:
                         "overall": r["overall"],
                         "checkpoint": r["checkpoint"],
                         "phases": r["phases"],
+                        "crops": r["crops"],
                     }
                     for n, r in results.items()
                 },
@@ -483,6 +500,7 @@ def _predict(args: argparse.Namespace) -> int:
             device=device,
             amp_dtype=runtime.autocast_dtype(device, cpu_bf16=not args.fp32),
             phases=args.phases,
+            crops=args.crops,
         )
     except (OSError, ValueError) as exc:
         return _user_error(exc)

@@ -466,12 +466,13 @@ def five_crop_boxes(height: int, width: int, *, size: int) -> list[tuple[int, in
     return [(0, 0), (0, right), (bottom, 0), (bottom, right), (bottom // 2, right // 2)]
 
 
-def ten_crop(clip: torch.Tensor, *, size: int) -> torch.Tensor:
-    """``[T, 3, H, W]`` -> ``[10, T, 3, size, size]``: corners + centre, then the same flipped."""
+def ten_crop(clip: torch.Tensor, *, size: int, mirrored: bool = True) -> torch.Tensor:
+    """``[T, 3, H, W]`` -> ``[10, T, 3, size, size]``: corners + centre, then the same flipped
+    (``mirrored=False``: the first five only, ``[5, T, 3, size, size]``)."""
     boxes = five_crop_boxes(*clip.shape[-2:], size=size)
     crops = [crop(clip, top=top, left=left, size=size) for top, left in boxes]
     stacked = torch.stack(crops)
-    return torch.cat([stacked, hflip(stacked)])
+    return torch.cat([stacked, hflip(stacked)]) if mirrored else stacked
 
 
 def color_jitter(clip: torch.Tensor, *, strength: float, rng) -> torch.Tensor:
@@ -523,14 +524,23 @@ class CenterCropTransform:
         return normalize_input(crop(clip, top=top, left=left, size=self.crop_px), self.input_norm)
 
 
-class TenCropTransform:
-    """The paper's test input: 10 crops of ``crop_px``, normalised, ``[10, T, 3, s, s]``."""
+# Test crops per window: the paper's 10 (corners, centre and their mirror images), or the 5
+# unmirrored ones, for a model that never saw some messages mirrored in training.
+TEST_CROPS = (10, 5)
 
-    def __init__(self, *, crop_px: int, input_norm: str = "dataset"):
-        self.crop_px, self.input_norm = crop_px, input_norm
+
+class TenCropTransform:
+    """The paper's test input: 10 crops of ``crop_px``, normalised, ``[10, T, 3, s, s]``
+    (``crops=5``: without the mirror images, ``[5, T, 3, s, s]``)."""
+
+    def __init__(self, *, crop_px: int, input_norm: str = "dataset", crops: int = 10):
+        if crops not in TEST_CROPS:
+            raise ValueError(f"crops must be one of {TEST_CROPS}, got {crops!r}")
+        self.crop_px, self.input_norm, self.mirrored = crop_px, input_norm, crops == 10
 
     def __call__(self, frames: np.ndarray | torch.Tensor) -> torch.Tensor:
-        return normalize_input(ten_crop(to_tensor(frames), size=self.crop_px), self.input_norm)
+        clip = ten_crop(to_tensor(frames), size=self.crop_px, mirrored=self.mirrored)
+        return normalize_input(clip, self.input_norm)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -3,7 +3,8 @@
 Each clip is cut into consecutive windows of the model's length (``data.test_chunks``; a model
 trained with ``temporal_sampling="whole"`` takes one input spread over the clip, or
 ``phases`` of them at staggered frames of each segment); each
-window is scored in 10 crops (four corners, centre, and the same flipped); scores are averaged
+window is scored in 10 crops (four corners, centre, and the same flipped; 5 without the mirror
+images on request, for a model trained without mirrored views of most messages); scores are averaged
 over crops and windows, then a softmax gives the message probabilities. Flipped crops credit
 the mirror partner of a left/right message pair (``data.mirror_permutation``; the identity when
 the class list has no such pairs).
@@ -56,15 +57,19 @@ def predict_frames(
     device=None,
     amp_dtype=None,
     phases: int = 1,
+    crops: int = 10,
 ) -> tuple[torch.Tensor, float, int]:
     """Message probabilities of one decoded clip (uint8 ``[n, h, w, 3]`` at working size).
 
-    ``phases``: inputs per clip of a whole-clip model (``data.test_chunks``).
+    ``phases``: inputs per clip of a whole-clip model (``data.test_chunks``); ``crops``: 10
+    (the paper's) or 5 (no mirror images, ``data.TEST_CROPS``).
     Returns (probabilities [num_classes], inference time in s, number of windows).
     """
     device = device or torch.device("cpu")
     config = model.config
-    transform = rdata.TenCropTransform(crop_px=config.crop_px, input_norm=config.input_norm)
+    transform = rdata.TenCropTransform(
+        crop_px=config.crop_px, input_norm=config.input_norm, crops=crops
+    )
     perm = torch.tensor(rdata.mirror_permutation(classes), device=device)
     model.eval()
     t0 = time.perf_counter()
@@ -74,7 +79,7 @@ def predict_frames(
         batch = transform(frames[torch.from_numpy(indices)]).to(device)  # [10, T, 3, s, s]
         with runtime.autocast(device, amp_dtype):
             scores = model(batch).float()
-        scores = torch.cat([scores[:5], scores[5:][:, perm]])
+        scores = torch.cat([scores[:5], scores[5:][:, perm]])  # no-op for 5 crops
         total += scores.mean(0)
     probabilities = torch.softmax(total / len(windows), dim=0).cpu()
     return probabilities, time.perf_counter() - t0, len(windows)
@@ -90,6 +95,7 @@ def evaluate_records(
     workers: int = 0,
     progress: bool = True,
     phases: int = 1,
+    crops: int = 10,
 ) -> list[list[ClipPrediction]]:
     """Run the protocol over ``records`` for each of ``models`` (one list of predictions per
     model, in the order given). Each clip is decoded once for all models of the same crop
@@ -119,6 +125,7 @@ def evaluate_records(
                     device=device,
                     amp_dtype=amp_dtype,
                     phases=phases,
+                    crops=crops,
                 )
                 predictions[i].append(
                     ClipPrediction(
