@@ -76,7 +76,7 @@ def predict_frames(
     windows = rdata.model_test_chunks(len(frames), config, phases=phases)
     total = torch.zeros(config.num_classes, device=device)
     for indices in windows:
-        batch = transform(frames[torch.from_numpy(indices)]).to(device)  # [10, T, 3, s, s]
+        batch = transform(frames[torch.from_numpy(indices)]).to(device)  # [crops, T, 3, s, s]
         with runtime.autocast(device, amp_dtype):
             scores = model(batch).float()
         scores = torch.cat([scores[:5], scores[5:][:, perm]])  # no-op for 5 crops
