@@ -151,8 +151,11 @@ def test_bad_runs_are_refused(dataset_root, tmp_path):
     other = {"dataset": "clip", "clip": "dataset"}
     ckpt["config"]["input_norm"] = other[ckpt["config"]["input_norm"]]
     torch.save(ckpt, out / "last.pt")
-    with pytest.raises(ValueError, match=r"model config in input_norm=.*pass the run's value"):
+    with pytest.raises(ValueError, match=r"model config in input_norm=.*pass the run's --input"):
         train(_options(dataset_root, out, epochs=3, resume=True))
+    with pytest.raises(ValueError, match=r"pass the run's --input-norm \w+ --keep-time-stages 0"):
+        overrides = {"keep_time_stages": 1}
+        train(_options(dataset_root, out, epochs=3, resume=True, model_overrides=overrides))
     # Passing the run's value resumes it, though the run itself was started without it.
     run_value = {"input_norm": ckpt["config"]["input_norm"]}
     resumed = _options(dataset_root, out, epochs=3, resume=True, model_overrides=run_value)

@@ -377,6 +377,16 @@ def _size(nbytes: int) -> str:
     return f"{nbytes / 1e9:.1f} GB" if nbytes >= 1e8 else f"{nbytes / 1e6:.1f} MB"
 
 
+# The train options that set model config fields (cli.py, model_overrides).
+CONFIG_FLAGS = {
+    "num_frames": "--frames",
+    "crop_px": "--crop-px",
+    "input_norm": "--input-norm",
+    "temporal_sampling": "--temporal-sampling",
+    "keep_time_stages": "--keep-time-stages",
+}
+
+
 # Config fields a resumed run keeps from its checkpoint whatever the variant now says: they
 # shape no tensor and no option sets them, so a run begun before they existed goes on as it began.
 KEPT_ON_RESUME = ("mask_keep_one",)
@@ -394,10 +404,16 @@ def _resumed_config(
     config = dataclasses.replace(config, **kept)
     if stored != config:
         fields = config_differences(config, stored, label="run")
+        flags = [
+            f"{flag} {getattr(stored, name)}"
+            for name, flag in CONFIG_FLAGS.items()
+            if getattr(stored, name) != getattr(config, name)
+        ]
+        fix = f"pass the run's {' '.join(flags)}" if flags else "resume with the run's --model"
         raise ValueError(
             f"cannot resume {path}: --model {model_name} differs from the run's "
-            f"model config in {', '.join(fields)}; a variant's default may have changed "
-            "since the run began: pass the run's value (--input-norm, --temporal-sampling)"
+            f"model config in {', '.join(fields)} (the options differ, or a variant's default "
+            f"has changed since the run began): {fix}"
         )
     return config
 
