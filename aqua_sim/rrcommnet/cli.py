@@ -325,7 +325,12 @@ def _user_error(exc: Exception) -> int:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from aqua_sim.rrcommnet.train import TrainOptions, train
+    from aqua_sim.rrcommnet.train import CONFIG_FLAGS, TrainOptions, train
+
+    flag_values = {
+        name: getattr(args, flag.removeprefix("--").replace("-", "_"))
+        for name, flag in CONFIG_FLAGS.items()
+    }
 
     options = TrainOptions(
         data=args.data,
@@ -353,17 +358,7 @@ def _train(args: argparse.Namespace) -> int:
         resume=args.resume,
         stop_after=args.stop_after,
         progress=not args.no_progress,
-        model_overrides={
-            name: value
-            for name, value in (
-                ("input_norm", args.input_norm),
-                ("temporal_sampling", args.temporal_sampling),
-                ("num_frames", args.frames),
-                ("crop_px", args.crop_px),
-                ("keep_time_stages", args.keep_time_stages),
-            )
-            if value is not None
-        },
+        model_overrides={name: v for name, v in flag_values.items() if v is not None},
     )
     try:
         summary = train(options)

@@ -377,7 +377,8 @@ def _size(nbytes: int) -> str:
     return f"{nbytes / 1e9:.1f} GB" if nbytes >= 1e8 else f"{nbytes / 1e6:.1f} MB"
 
 
-# The train options that set model config fields (cli.py, model_overrides).
+# Model config fields that `aqua-sim train` options set, and those options (cli.py reads them
+# into model_overrides; a refused resume names them).
 CONFIG_FLAGS = {
     "num_frames": "--frames",
     "crop_px": "--crop-px",
