@@ -348,6 +348,62 @@ def test_cli_evaluate_ensemble(checkpoint, dataset_root, tmp_path, capsys):
     assert "ensemble accuracy (%)" in (tmp_path / "r" / "table.md").read_text()
 
 
+def test_cli_ensemble_of_saved_reports_equals_evaluate_ensemble(
+    checkpoint, dataset_root, tmp_path, capsys
+):
+    ckpt = load_checkpoint(checkpoint)
+    torch.manual_seed(1)
+    ckpt["model"] = RRCommNet(model_from_checkpoint(ckpt)[0].config).state_dict()
+    other = tmp_path / "other" / "last.pt"  # the same network with other weights
+    other.parent.mkdir()
+    torch.save(ckpt, other)
+    args = ["evaluate", "--data", str(dataset_root), "--split", "train", "--no-progress"]
+    args += ["--checkpoint", str(checkpoint), "--checkpoint", str(other)]
+    assert main(args + ["--ensemble", "--out", str(tmp_path / "live")]) == 0
+    live = tmp_path / "live"
+    members = [live / checkpoint.parent.name / "metrics.json", live / "other"]  # file or folder
+    capsys.readouterr()
+    assert main(["ensemble", *map(str, members), "--out", str(tmp_path / "saved")]) == 0
+    assert "ensemble: accuracy" in capsys.readouterr().out
+    expected = json.loads((live / "ensemble" / "metrics.json").read_text())
+    saved = json.loads((tmp_path / "saved" / "ensemble" / "metrics.json").read_text())
+    assert saved["overall"]["accuracy"] == expected["overall"]["accuracy"]
+    assert saved["confusion_matrix"] == expected["confusion_matrix"]
+    assert saved["checkpoint"] == expected["checkpoint"] == [str(checkpoint), str(other)]
+    for a, b in zip(saved["clips"], expected["clips"], strict=True):
+        assert a["rel_path"] == b["rel_path"] and a["probabilities"] == pytest.approx(
+            b["probabilities"]
+        )
+    assert saved["clips"][0]["probabilities"] != pytest.approx(
+        json.loads(members[0].read_text())["clips"][0]["probabilities"]
+    )  # the members differ, so the average is neither of them
+    table = (tmp_path / "saved" / "table.md").read_text()
+    assert f"{checkpoint.parent.name} accuracy (%)" in table and "ensemble accuracy" in table
+    assert (tmp_path / "saved" / "ensemble" / "errors.md").is_file()
+    index = json.loads((tmp_path / "saved" / "summary.json").read_text())
+    assert set(index) == {checkpoint.parent.name, "other", "ensemble"}
+    assert index["ensemble"]["overall"] == saved["overall"] and index["ensemble"]["crops"] == 10
+
+    # Reports that cannot be averaged are refused, naming the file.
+    def refused(*paths) -> str:
+        assert main(["ensemble", *map(str, paths), "--out", str(tmp_path / "bad")]) == 2
+        return capsys.readouterr().err
+
+    assert "at least 2 reports" in refused(members[0])
+    assert f"report not found: {tmp_path / 'nowhere'}" in refused(members[0], tmp_path / "nowhere")
+    report = json.loads(members[0].read_text())
+    fewer = tmp_path / "fewer" / "metrics.json"
+    fewer.parent.mkdir()
+    fewer.write_text(json.dumps(report | {"clips": report["clips"][1:]}))
+    assert f"{fewer}: scored 5 clips" in refused(members[0], fewer)
+    renamed = tmp_path / "renamed.json"
+    renamed.write_text(json.dumps(report | {"classes": ["X"] + report["classes"][1:]}))
+    err = refused(members[0], renamed)
+    assert f"{renamed}: its classes differ" in err and "X" in err
+    assert f"{other}: not JSON" in refused(members[0], other)
+    assert "not a metrics.json" in refused(members[0], tmp_path / "live" / "summary.json")
+
+
 def test_cli_evaluate_refuses_other_classes(checkpoint, dataset_root, tmp_path, capsys):
     ckpt = torch.load(checkpoint, weights_only=True)
     ckpt["class_names"] = list(reversed(ckpt["class_names"]))

@@ -1,4 +1,4 @@
-"""``aqua-sim train``, ``aqua-sim evaluate`` and ``aqua-sim predict``.
+"""``aqua-sim train``, ``aqua-sim evaluate``, ``aqua-sim ensemble`` and ``aqua-sim predict``.
 
 Handlers import torch and the trainer inside the handler, so ``aqua-sim --help`` stays instant.
 Bad input (a missing dataset or checkpoint, classes that differ from the checkpoint's, a
@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import NamedTuple
 
 from aqua_sim.dataset_cli import comma_list
-from aqua_sim.dataset_files import write_text
 
 
 class VariantInputs(NamedTuple):
@@ -306,6 +305,24 @@ def register(subparsers) -> None:
     p.set_defaults(handler=_evaluate)
 
     p = subparsers.add_parser(
+        "ensemble",
+        help="average the per-clip probabilities of saved evaluate reports",
+        description="Combine models already scored by `aqua-sim evaluate` on the same clips: "
+        "each clip's message probabilities, read from the members' metrics.json, are averaged, "
+        "as `evaluate --ensemble` does, without decoding a clip or running a model. Writes "
+        "the ensemble's report into OUT/ensemble and a table.md comparing it with its members.",
+    )
+    p.add_argument(
+        "reports",
+        nargs="+",
+        metavar="REPORT",
+        help="metrics.json of an `aqua-sim evaluate` report, or its folder "
+        "(e.g. runs/NAME/eval_test/NAME); two or more",
+    )
+    p.add_argument("--out", required=True, help="report folder for the ensemble")
+    p.set_defaults(handler=_ensemble)
+
+    p = subparsers.add_parser(
         "predict",
         help="recognise the message in one clip",
         description="Print the recognised message and its probability.",
@@ -374,9 +391,16 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _evaluate(args: argparse.Namespace) -> int:
-    import json
+def _print_overall(name: str, summary: dict) -> None:
+    o = summary["overall"]
+    print(
+        f"{name}: accuracy {100 * o['accuracy']:.2f}%, recognition probability "
+        f"{o['recognition_probability']:.3f}, top-3 {100 * o['top3_accuracy']:.2f}%, "
+        f"{o['inference_time_s']:.3f} s per clip on {o['clips']} {summary.get('split')} clips"
+    )
 
+
+def _evaluate(args: argparse.Namespace) -> int:
     from aqua_sim.rrcommnet import data as rdata
     from aqua_sim.rrcommnet import evaluate as reval
     from aqua_sim.rrcommnet import runtime
@@ -414,12 +438,7 @@ def _evaluate(args: argparse.Namespace) -> int:
             summary["waters"] = waters
             reval.write_report(summary, out / name, name=name)
             results[name] = summary
-            o = summary["overall"]
-            print(
-                f"{name}: accuracy {100 * o['accuracy']:.2f}%, recognition probability "
-                f"{o['recognition_probability']:.3f}, top-3 {100 * o['top3_accuracy']:.2f}%, "
-                f"{o['inference_time_s']:.3f} s per clip on {o['clips']} {args.split} clips"
-            )
+            _print_overall(name, summary)
 
         models, names = [], []
         for path in args.checkpoint:  # every checkpoint is checked before any clip is read
@@ -444,24 +463,28 @@ def _evaluate(args: argparse.Namespace) -> int:
             report(name, predictions, classes, str(path))
         if args.ensemble:
             report(unique("ensemble"), reval.ensemble(members), classes, args.checkpoint)
-        table = reval.table_iii(results)
-        write_text(out / "table.md", table)
-        write_text(
-            out / "summary.json",
-            json.dumps(
-                {
-                    n: {
-                        "overall": r["overall"],
-                        "checkpoint": r["checkpoint"],
-                        "phases": r["phases"],
-                        "crops": r["crops"],
-                    }
-                    for n, r in results.items()
-                },
-                indent=2,
-            )
-            + "\n",
-        )
+        table = reval.write_index(results, out)
+    except (OSError, ValueError) as exc:
+        return _user_error(exc)
+    print(table, end="")
+    print(f"report in {out}")
+    return 0
+
+
+def _ensemble(args: argparse.Namespace) -> int:
+    from aqua_sim.rrcommnet import evaluate as reval
+
+    try:
+        members, summary = reval.ensemble_reports(args.reports)
+        name = "ensemble"
+        while name in members:
+            name += "+"
+        out = Path(args.out)
+        reval.write_report(summary, out / name, name=name)
+        for member, report in members.items():
+            _print_overall(member, report)
+        _print_overall(name, summary)
+        table = reval.write_index(members | {name: summary}, out)
     except (OSError, ValueError) as exc:
         return _user_error(exc)
     print(table, end="")

@@ -345,3 +345,110 @@ def write_report(summary: dict, out: Path, *, name: str) -> None:
         out / "confusion.png",
         title=f"{name}: accuracy {_fmt(acc, 100, 1)}% on {summary['overall']['clips']} clips",
     )
+
+
+def write_index(results: dict[str, dict], out: Path) -> str:
+    """``table.md`` (Table III layout) and ``summary.json`` (overall figures, checkpoint, phases
+    and crops per model) for the models in ``results`` (name -> summary); returns the table."""
+    table = table_iii(results)
+    write_text(out / "table.md", table)
+    fields = ("overall", "checkpoint", "phases", "crops")
+    index = {name: {f: r.get(f) for f in fields} for name, r in results.items()}
+    write_text(out / "summary.json", json.dumps(index, indent=2) + "\n")
+    return table
+
+
+# ---------------------------------------------------------------------------------------------
+# Ensembles of saved reports: the per-clip probabilities in metrics.json are all an ensemble
+# needs, so earlier evaluations combine in seconds instead of re-running every model.
+
+REPORT_FIELDS = ("classes", "overall", "per_message", "clips")
+
+
+def read_report(path: str | Path) -> dict:
+    """A model's ``metrics.json`` as ``write_report`` wrote it (the file or its folder)."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "metrics.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"report not found: {path} (a metrics.json of `aqua-sim evaluate`)")
+    try:
+        report = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path}: not JSON ({exc})") from None
+    missing = [f for f in REPORT_FIELDS if not isinstance(report, dict) or f not in report]
+    if missing:
+        raise ValueError(
+            f"{path}: not a metrics.json of `aqua-sim evaluate` (no {', '.join(missing)})"
+        )
+    return report
+
+
+def report_predictions(report: dict, *, source: str | Path) -> list[ClipPrediction]:
+    """The per-clip predictions saved in a report (``source`` names its file in errors)."""
+    fields = [f.name for f in dataclasses.fields(ClipPrediction)]
+    try:
+        return [
+            ClipPrediction(
+                **{f: c[f] for f in fields if f in c} | {"probabilities": tuple(c["probabilities"])}
+            )
+            for c in report["clips"]
+        ]
+    except (KeyError, TypeError) as exc:
+        raise ValueError(f"{source}: a clip entry lacks or mangles {exc}") from None
+
+
+def _same_or_each(values: list):
+    """One value when every member agrees, else the list of the members' values."""
+    return values[0] if all(v == values[0] for v in values) else values
+
+
+def ensemble_reports(paths: Sequence[str | Path]) -> tuple[dict[str, dict], dict]:
+    """Members' reports (name -> summary, named by their folders) and the summary of their
+    average, from saved ``metrics.json`` files scored on the same clips of the same classes."""
+    if len(paths) < 2:
+        raise ValueError(f"an ensemble needs at least 2 reports, got {len(paths)}")
+    reports = [read_report(p) for p in paths]
+    first, first_path = reports[0], paths[0]
+    clips = [(c.get("rel_path"), c.get("label_id")) for c in first["clips"]]
+    for report, path in zip(reports[1:], paths[1:], strict=True):
+        if report["classes"] != first["classes"]:
+            only = sorted(set(report["classes"]) ^ set(first["classes"]))
+            how = f"only in one: {', '.join(only)}" if only else "the same, in another order"
+            raise ValueError(f"{path}: its classes differ from those of {first_path} ({how})")
+        if report.get("split") != first.get("split"):
+            raise ValueError(
+                f"{path}: scored on split {report.get('split')!r}, {first_path} on "
+                f"{first.get('split')!r}"
+            )
+        theirs = [(c.get("rel_path"), c.get("label_id")) for c in report["clips"]]
+        if theirs != clips:
+            extra = sorted(str(rel) for rel, _ in set(theirs) ^ set(clips))
+            hint = f", e.g. {extra[0]}" if extra else " (these are in another order)"
+            raise ValueError(
+                f"{path}: scored {len(theirs)} clips, {first_path} {len(clips)}; an ensemble "
+                f"needs the same clips{hint}"
+            )
+    members = [report_predictions(r, source=p) for r, p in zip(reports, paths, strict=True)]
+    summary = summarize(ensemble(members), first["classes"])
+    checkpoints = []
+    for r in reports:
+        c = r.get("checkpoint")
+        checkpoints += c if isinstance(c, list) else [c]
+    summary |= {
+        "checkpoint": checkpoints,
+        "members": [str(p) for p in paths],
+        "split": first.get("split"),
+        "phases": _same_or_each([r.get("phases") for r in reports]),
+        "crops": _same_or_each([r.get("crops") for r in reports]),
+        "conditions": first.get("conditions"),
+        "waters": first.get("waters"),
+    }
+    names: dict[str, dict] = {}
+    for report, path in zip(reports, paths, strict=True):
+        p = Path(path)
+        name = (p if p.is_dir() else p.parent).resolve().name or "model"
+        while name in names:
+            name += "+"
+        names[name] = report
+    return names, summary
