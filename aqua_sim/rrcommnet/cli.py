@@ -425,8 +425,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         results, used = {}, set()
 
         def unique(name: str) -> str:
-            while name in used:
-                name += "+"
+            name = reval.unique_name(name, used)
             used.add(name)
             return name
 
@@ -476,9 +475,7 @@ def _ensemble(args: argparse.Namespace) -> int:
 
     try:
         members, summary = reval.ensemble_reports(args.reports)
-        name = "ensemble"
-        while name in members:
-            name += "+"
+        name = reval.unique_name("ensemble", members)
         out = Path(args.out)
         reval.write_report(summary, out / name, name=name)
         for member, report in members.items():

@@ -398,6 +398,14 @@ def report_predictions(report: dict, *, source: str | Path) -> list[ClipPredicti
         raise ValueError(f"{source}: a clip entry lacks or mangles {exc}") from None
 
 
+def unique_name(name: str, taken) -> str:
+    """``name``, with "+" appended until it is not in ``taken`` (two runs of the same folder
+    name, or a member called "ensemble", keep separate reports)."""
+    while name in taken:
+        name += "+"
+    return name
+
+
 def _same_or_each(values: list):
     """One value when every member agrees, else the list of the members' values."""
     return values[0] if all(v == values[0] for v in values) else values
@@ -446,9 +454,6 @@ def ensemble_reports(paths: Sequence[str | Path]) -> tuple[dict[str, dict], dict
     }
     names: dict[str, dict] = {}
     for report, path in zip(reports, paths, strict=True):
-        p = Path(path)
-        name = (p if p.is_dir() else p.parent).resolve().name or "model"
-        while name in names:
-            name += "+"
-        names[name] = report
+        folder = Path(path) if Path(path).is_dir() else Path(path).parent
+        names[unique_name(folder.resolve().name or "model", names)] = report
     return names, summary
