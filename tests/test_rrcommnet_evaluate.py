@@ -20,6 +20,7 @@ from rrcommnet_fixtures import (
 )
 
 from aqua_sim.cli import main
+from aqua_sim.rrcommnet import compare as reval_compare
 from aqua_sim.rrcommnet import data as rdata
 from aqua_sim.rrcommnet import evaluate as reval
 from aqua_sim.rrcommnet.model import RRCommNet, get_config
@@ -348,21 +349,28 @@ def test_cli_evaluate_ensemble(checkpoint, dataset_root, tmp_path, capsys):
     assert "ensemble accuracy (%)" in (tmp_path / "r" / "table.md").read_text()
 
 
-def test_cli_ensemble_of_saved_reports_equals_evaluate_ensemble(
-    checkpoint, dataset_root, tmp_path, capsys
-):
+@pytest.fixture(scope="module")
+def two_models_scored(checkpoint, dataset_root, tmp_path_factory):
+    """`evaluate --ensemble` of the trained checkpoint and the same network with other weights:
+    (the two checkpoints, the report folder)."""
     ckpt = load_checkpoint(checkpoint)
     torch.manual_seed(1)
     ckpt["model"] = RRCommNet(model_from_checkpoint(ckpt)[0].config).state_dict()
-    other = tmp_path / "other" / "last.pt"  # the same network with other weights
+    other = tmp_path_factory.mktemp("other") / "other" / "last.pt"
     other.parent.mkdir()
     torch.save(ckpt, other)
+    live = tmp_path_factory.mktemp("live")
     args = ["evaluate", "--data", str(dataset_root), "--split", "train", "--no-progress"]
     args += ["--checkpoint", str(checkpoint), "--checkpoint", str(other)]
-    assert main(args + ["--ensemble", "--out", str(tmp_path / "live")]) == 0
-    live = tmp_path / "live"
+    assert main(args + ["--ensemble", "--out", str(live)]) == 0
+    return (checkpoint, other), live
+
+
+def test_cli_ensemble_of_saved_reports_equals_evaluate_ensemble(
+    two_models_scored, tmp_path, capsys
+):
+    (checkpoint, other), live = two_models_scored
     members = [live / checkpoint.parent.name / "metrics.json", live / "other"]  # file or folder
-    capsys.readouterr()
     assert main(["ensemble", *map(str, members), "--out", str(tmp_path / "saved")]) == 0
     assert "ensemble: accuracy" in capsys.readouterr().out
     expected = json.loads((live / "ensemble" / "metrics.json").read_text())
@@ -401,7 +409,66 @@ def test_cli_ensemble_of_saved_reports_equals_evaluate_ensemble(
     err = refused(members[0], renamed)
     assert f"{renamed}: its classes differ" in err and "X" in err
     assert f"{other}: not JSON" in refused(members[0], other)
-    assert "not a metrics.json" in refused(members[0], tmp_path / "live" / "summary.json")
+    assert "not a metrics.json" in refused(members[0], live / "summary.json")
+
+
+def test_mcnemar_exact_p_is_the_doubled_binomial_tail():
+    assert reval_compare.mcnemar_exact_p(0, 0) == 1.0
+    assert reval_compare.mcnemar_exact_p(0, 5) == pytest.approx(2 / 32)
+    assert reval_compare.mcnemar_exact_p(6, 1) == pytest.approx(2 * (1 + 7) / 128)
+    assert reval_compare.mcnemar_exact_p(3, 3) == 1.0  # an even split is capped at 1
+    # 29 against 17 disagreeing clips (RESULTS.md, 112 px against 64 px): p = 0.104
+    assert reval_compare.mcnemar_exact_p(29, 17) == pytest.approx(0.1038, abs=1e-4)
+    with pytest.raises(ValueError, match="must be >= 0"):
+        reval_compare.mcnemar_exact_p(-1, 2)
+
+
+def test_cli_compare_counts_the_clips_each_report_got_right(two_models_scored, tmp_path, capsys):
+    (checkpoint, _), live = two_models_scored
+    a, b = live / checkpoint.parent.name, live / "other"
+    capsys.readouterr()
+    assert main(["compare", str(a), str(b), "--out", str(tmp_path / "cmp")]) == 0
+    printed = capsys.readouterr().out
+    result = json.loads((tmp_path / "cmp" / "compare.json").read_text())
+    assert (tmp_path / "cmp" / "compare.md").read_text() == printed
+    right = [
+        [
+            c["predicted"] == c["label_id"]
+            for c in json.loads((r / "metrics.json").read_text())["clips"]
+        ]
+        for r in (a, b)
+    ]
+    o = result["overall"]
+    assert o["clips"] == len(right[0]) == o["both"] + o["neither"] + o["only_a"] + o["only_b"]
+    assert o["correct_a"] == sum(right[0]) and o["correct_b"] == sum(right[1])
+    assert o["only_a"] == sum(x and not y for x, y in zip(*right, strict=True))
+    assert o["only_b"] == sum(y and not x for x, y in zip(*right, strict=True))
+    assert o["mcnemar_p"] == reval_compare.mcnemar_exact_p(o["only_a"], o["only_b"])
+    assert sum(c["clips"] for c in result["per_message"].values()) == o["clips"]
+    assert sum(c["only_a"] for c in result["per_condition"].values()) == o["only_a"]
+    assert (result["a"], result["b"]) == (checkpoint.parent.name, "other")
+    assert f"{100 * sum(right[0]) / len(right[0]):.2f} %" in printed
+
+    # A model compared with itself disagrees nowhere.
+    assert main(["compare", str(a), str(a)]) == 0
+    assert "they disagree on 0 " in capsys.readouterr().out
+
+    # One water only; an unknown water or mismatched clips are refused, naming the file.
+    water = sorted(result["per_condition"])[0]
+    assert (
+        main(["compare", str(a), str(b), "--conditions", water, "--out", str(tmp_path / "w")]) == 0
+    )
+    one = json.loads((tmp_path / "w" / "compare.json").read_text())
+    assert one["overall"] == result["per_condition"][water] and one["conditions"] == [water]
+    capsys.readouterr()
+    assert main(["compare", str(a), str(b), "--conditions", "no_such_water"]) == 2
+    err = capsys.readouterr().err
+    assert f"{a}: no clip in condition(s) no_such_water" in err and water in err
+    report = json.loads((a / "metrics.json").read_text())
+    fewer = tmp_path / "fewer.json"
+    fewer.write_text(json.dumps(report | {"clips": report["clips"][1:]}))
+    assert main(["compare", str(a), str(fewer)]) == 2
+    assert f"{fewer}: scored {o['clips'] - 1} clips" in capsys.readouterr().err
 
 
 def test_cli_evaluate_refuses_other_classes(checkpoint, dataset_root, tmp_path, capsys):

@@ -2,8 +2,9 @@
 
 Split like nanoGPT: ``model`` (network and config, no I/O but the pretrained-weight loader),
 ``data`` (dataset reader, decoding, transforms), ``train`` (loop, checkpoints, resume),
-``evaluate`` (the paper's 10-crop protocol and metrics), ``runtime`` (device, precision,
-allocator), ``cli`` (``aqua-sim train | evaluate | predict``).
+``evaluate`` (the paper's 10-crop protocol and metrics; ensembles of saved reports),
+``compare`` (paired comparison of two saved reports), ``runtime`` (device, precision,
+allocator), ``cli`` (``aqua-sim train | evaluate | ensemble | compare | predict``).
 
 Importing this package does not import torch; the names below load their module on first use.
 """

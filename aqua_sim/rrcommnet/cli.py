@@ -1,4 +1,4 @@
-"""``aqua-sim train``, ``aqua-sim evaluate``, ``aqua-sim ensemble`` and ``aqua-sim predict``.
+"""``aqua-sim train``, ``evaluate``, ``ensemble``, ``compare`` and ``predict``.
 
 Handlers import torch and the trainer inside the handler, so ``aqua-sim --help`` stays instant.
 Bad input (a missing dataset or checkpoint, classes that differ from the checkpoint's, a
@@ -323,6 +323,28 @@ def register(subparsers) -> None:
     p.set_defaults(handler=_ensemble)
 
     p = subparsers.add_parser(
+        "compare",
+        help="clip-by-clip comparison of two saved evaluate reports, with McNemar's test",
+        description="Compare two models scored by `aqua-sim evaluate` on the same clips: the "
+        "clips each got right, those only one of them got right (overall, per message, per "
+        "water) and the exact McNemar p-value, the chance of a split of the disagreeing clips "
+        "at least that uneven if each were a coin toss. Reads metrics.json; runs no model.",
+    )
+    p.add_argument(
+        "report_a", metavar="A", help="metrics.json of an evaluate report, or its folder"
+    )
+    p.add_argument("report_b", metavar="B", help="the report to compare A with")
+    p.add_argument(
+        "--conditions",
+        type=comma_list,
+        metavar="IDS",
+        help="comma-separated condition ids: compare only the clips in these waters "
+        "(default: all the reports' clips)",
+    )
+    p.add_argument("--out", metavar="DIR", help="also write compare.md and compare.json into DIR")
+    p.set_defaults(handler=_compare)
+
+    p = subparsers.add_parser(
         "predict",
         help="recognise the message in one clip",
         description="Print the recognised message and its probability.",
@@ -486,6 +508,22 @@ def _ensemble(args: argparse.Namespace) -> int:
         return _user_error(exc)
     print(table, end="")
     print(f"report in {out}")
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from aqua_sim.dataset_files import write_json, write_text
+    from aqua_sim.rrcommnet import compare
+
+    try:
+        result = compare.compare_reports(args.report_a, args.report_b, conditions=args.conditions)
+        table = compare.comparison_table(result)
+        if args.out:
+            write_text(Path(args.out) / "compare.md", table)
+            write_json(Path(args.out) / "compare.json", result)
+    except (OSError, ValueError) as exc:
+        return _user_error(exc)
+    print(table, end="")
     return 0
 
 

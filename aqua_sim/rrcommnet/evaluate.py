@@ -411,11 +411,9 @@ def _same_or_each(values: list):
     return values[0] if all(v == values[0] for v in values) else values
 
 
-def ensemble_reports(paths: Sequence[str | Path]) -> tuple[dict[str, dict], dict]:
-    """Members' reports (name -> summary, named by their folders) and the summary of their
-    average, from saved ``metrics.json`` files scored on the same clips of the same classes."""
-    if len(paths) < 2:
-        raise ValueError(f"an ensemble needs at least 2 reports, got {len(paths)}")
+def read_matching_reports(paths: Sequence[str | Path]) -> list[dict]:
+    """Saved reports of models scored on the same clips of the same classes and split (what
+    an ensemble or a paired comparison needs); the first mismatch is refused, naming its file."""
     reports = [read_report(p) for p in paths]
     first, first_path = reports[0], paths[0]
     clips = [(c.get("rel_path"), c.get("label_id")) for c in first["clips"]]
@@ -434,9 +432,28 @@ def ensemble_reports(paths: Sequence[str | Path]) -> tuple[dict[str, dict], dict
             extra = sorted(str(rel) for rel, _ in set(theirs) ^ set(clips))
             hint = f", e.g. {extra[0]}" if extra else " (these are in another order)"
             raise ValueError(
-                f"{path}: scored {len(theirs)} clips, {first_path} {len(clips)}; an ensemble "
-                f"needs the same clips{hint}"
+                f"{path}: scored {len(theirs)} clips, {first_path} {len(clips)}; the same "
+                f"clips are needed{hint}"
             )
+    return reports
+
+
+def report_names(paths: Sequence[str | Path]) -> list[str]:
+    """One distinct name per report: the folder that holds its metrics.json."""
+    names: list[str] = []
+    for path in paths:
+        folder = Path(path) if Path(path).is_dir() else Path(path).parent
+        names.append(unique_name(folder.resolve().name or "model", names))
+    return names
+
+
+def ensemble_reports(paths: Sequence[str | Path]) -> tuple[dict[str, dict], dict]:
+    """Members' reports (name -> summary, named by their folders) and the summary of their
+    average, from saved ``metrics.json`` files scored on the same clips of the same classes."""
+    if len(paths) < 2:
+        raise ValueError(f"an ensemble needs at least 2 reports, got {len(paths)}")
+    reports = read_matching_reports(paths)
+    first = reports[0]
     members = [report_predictions(r, source=p) for r, p in zip(reports, paths, strict=True)]
     summary = summarize(ensemble(members), first["classes"])
     checkpoints = []
@@ -452,8 +469,4 @@ def ensemble_reports(paths: Sequence[str | Path]) -> tuple[dict[str, dict], dict
         "conditions": first.get("conditions"),
         "waters": first.get("waters"),
     }
-    names: dict[str, dict] = {}
-    for report, path in zip(reports, paths, strict=True):
-        folder = Path(path) if Path(path).is_dir() else Path(path).parent
-        names[unique_name(folder.resolve().name or "model", names)] = report
-    return names, summary
+    return dict(zip(report_names(paths), reports, strict=True)), summary

@@ -1,0 +1,119 @@
+"""Paired comparison of two models scored on the same clips, from their saved reports.
+
+Two accuracies on the same few hundred clips differ by chance more often than intuition says;
+what matters is the clips on which the models disagree. ``compare_reports`` counts them (only A
+right, only B right) overall, per message and per water, and gives the exact McNemar p-value:
+the chance of a split of the disagreeing clips at least that uneven if each of them were a
+fair coin toss between the two models.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+from aqua_sim.rrcommnet.evaluate import read_matching_reports, report_names, report_predictions
+
+
+def mcnemar_exact_p(only_a: int, only_b: int) -> float:
+    """Two-sided exact McNemar p for ``only_a`` clips right only under A, ``only_b`` only
+    under B: twice the binomial(n, 1/2) tail at the smaller count, n = only_a + only_b."""
+    if only_a < 0 or only_b < 0:
+        raise ValueError(f"counts must be >= 0, got {only_a} and {only_b}")
+    n = only_a + only_b
+    if n == 0:
+        return 1.0
+    tail = sum(math.comb(n, i) for i in range(min(only_a, only_b) + 1)) / 2**n
+    return min(1.0, 2.0 * tail)
+
+
+def _counts(pairs: list[tuple[bool, bool]]) -> dict:
+    only_a = sum(a and not b for a, b in pairs)
+    only_b = sum(b and not a for a, b in pairs)
+    return {
+        "clips": len(pairs),
+        "correct_a": sum(a for a, _ in pairs),
+        "correct_b": sum(b for _, b in pairs),
+        "only_a": only_a,
+        "only_b": only_b,
+        "both": sum(a and b for a, b in pairs),
+        "neither": sum(not a and not b for a, b in pairs),
+        "mcnemar_p": mcnemar_exact_p(only_a, only_b),
+    }
+
+
+def compare_reports(
+    path_a: str | Path, path_b: str | Path, *, conditions: Sequence[str] | None = None
+) -> dict:
+    """Clip-by-clip comparison of report A with report B (``metrics.json`` files or their
+    folders), on all their clips or on those rendered in ``conditions`` (water ids)."""
+    paths = [path_a, path_b]
+    reports = read_matching_reports(paths)
+    a, b = (report_predictions(r, source=p) for r, p in zip(reports, paths, strict=True))
+    if conditions is not None:
+        present = sorted({p.condition for p in a})
+        unknown = [c for c in conditions if c not in present]
+        if unknown or not conditions:
+            raise ValueError(
+                f"{path_a}: no clip in condition(s) {', '.join(unknown) or '(none given)'}; "
+                f"its conditions are: {', '.join(present)}"
+            )
+        keep = [i for i, p in enumerate(a) if p.condition in set(conditions)]
+        a, b = [a[i] for i in keep], [b[i] for i in keep]
+    classes = reports[0]["classes"]
+    right = [
+        (pa.predicted == pa.label_id, pb.predicted == pb.label_id)
+        for pa, pb in zip(a, b, strict=True)
+    ]
+    per_message = {
+        name: _counts([r for r, p in zip(right, a, strict=True) if p.label_id == i])
+        for i, name in enumerate(classes)
+    }
+    per_condition = {
+        c: _counts([r for r, p in zip(right, a, strict=True) if p.condition == c])
+        for c in sorted({p.condition for p in a})
+    }
+    name_a, name_b = report_names(paths)
+    return {
+        "a": name_a,
+        "b": name_b,
+        "reports": [str(p) for p in paths],
+        "conditions": sorted({p.condition for p in a}),
+        "overall": _counts(right),
+        "per_message": {k: v for k, v in per_message.items() if v["clips"]},
+        "per_condition": per_condition,
+    }
+
+
+def _row(label: str, c: dict) -> str:
+    return (
+        f"| {label} | {c['clips']} | {c['correct_a']} | {c['correct_b']} | {c['only_a']} | "
+        f"{c['only_b']} | {c['mcnemar_p']:.3g} |"
+    )
+
+
+def comparison_table(result: dict) -> str:
+    """Markdown: overall, then per message and per water, A's and B's correct clips, the clips
+    only one of them got right, and the exact McNemar p of each row."""
+    a, b, o = result["a"], result["b"], result["overall"]
+    head = (
+        f"| | clips | {a} correct | {b} correct | only {a} | only {b} | McNemar p |\n"
+        "|---|---:|---:|---:|---:|---:|---:|"
+    )
+    lines = [
+        f"A = {a} ({result['reports'][0]}), B = {b} ({result['reports'][1]})",
+        f"accuracy: A {100 * o['correct_a'] / o['clips']:.2f} %, "
+        f"B {100 * o['correct_b'] / o['clips']:.2f} % on {o['clips']} clips; "
+        f"they disagree on {o['only_a'] + o['only_b']} ({o['only_a']} only A got right, "
+        f"{o['only_b']} only B); exact McNemar p = {o['mcnemar_p']:.3g}",
+        "",
+        "Per message (those on which they disagree):",
+        "",
+        head,
+        _row("all", o),
+    ]
+    lines += [_row(m, c) for m, c in result["per_message"].items() if c["only_a"] + c["only_b"]]
+    lines += ["", "Per water:", "", head.replace("| | clips", "| water | clips", 1)]
+    lines += [_row(w, c) for w, c in result["per_condition"].items()]
+    return "\n".join(lines) + "\n"
