@@ -463,7 +463,7 @@ def test_cli_compare_counts_the_clips_each_report_got_right(two_models_scored, t
     capsys.readouterr()
     assert main(["compare", str(a), str(b), "--conditions", "no_such_water"]) == 2
     err = capsys.readouterr().err
-    assert f"{a}: no clip in condition(s) no_such_water" in err and water in err
+    assert f"no clip of {a} is in condition(s) no_such_water" in err and water in err
     report = json.loads((a / "metrics.json").read_text())
     fewer = tmp_path / "fewer.json"
     fewer.write_text(json.dumps(report | {"clips": report["clips"][1:]}))

@@ -13,6 +13,7 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
+from aqua_sim.rrcommnet.data import select_conditions
 from aqua_sim.rrcommnet.evaluate import read_matching_reports, report_names, report_predictions
 
 
@@ -51,16 +52,9 @@ def compare_reports(
     paths = [path_a, path_b]
     reports = read_matching_reports(paths)
     a, b = (report_predictions(r, source=p) for r, p in zip(reports, paths, strict=True))
-    if conditions is not None:
-        present = sorted({p.condition for p in a})
-        unknown = [c for c in conditions if c not in present]
-        if unknown or not conditions:
-            raise ValueError(
-                f"{path_a}: no clip in condition(s) {', '.join(unknown) or '(none given)'}; "
-                f"its conditions are: {', '.join(present)}"
-            )
-        keep = [i for i, p in enumerate(a) if p.condition in set(conditions)]
-        a, b = [a[i] for i in keep], [b[i] for i in keep]
+    if conditions is not None:  # both hold the same clips in the same order, so both filter alike
+        a = select_conditions(a, conditions, source=str(path_a))
+        b = select_conditions(b, conditions, source=str(path_b))
     classes = reports[0]["classes"]
     right = [
         (pa.predicted == pa.label_id, pb.predicted == pb.label_id)
@@ -79,7 +73,7 @@ def compare_reports(
         "a": name_a,
         "b": name_b,
         "reports": [str(p) for p in paths],
-        "conditions": sorted({p.condition for p in a}),
+        "conditions": list(per_condition),
         "overall": _counts(right),
         "per_message": {k: v for k, v in per_message.items() if v["clips"]},
         "per_condition": per_condition,
