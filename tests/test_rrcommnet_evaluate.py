@@ -470,6 +470,21 @@ def test_cli_compare_counts_the_clips_each_report_got_right(two_models_scored, t
     assert main(["compare", str(a), str(fewer)]) == 2
     assert f"{fewer}: scored {o['clips'] - 1} clips" in capsys.readouterr().err
 
+    # Several pairs pool their disagreeing clips: (A, B) and (B, A) cancel to an even split.
+    pairs = [str(a), str(b), str(b), str(a)]
+    assert main(["compare", *pairs, "--out", str(tmp_path / "pool")]) == 0
+    printed = capsys.readouterr().out
+    saved = json.loads((tmp_path / "pool" / "compare.json").read_text())
+    assert [p["overall"] for p in saved["pairs"]][0] == o
+    pooled = saved["pooled"]
+    assert pooled["clips"] == 2 * o["clips"] and pooled["correct_a"] == pooled["correct_b"]
+    assert pooled["only_a"] == pooled["only_b"] == o["only_a"] + o["only_b"]
+    assert pooled["mcnemar_p"] == 1.0 and "2 pairs pooled" in printed
+    assert main(["compare", str(a), str(a), str(a), str(b)]) == 0  # one pair agrees everywhere
+    assert f"| pooled | {2 * o['clips']} | {2 * o['correct_a']} |" in capsys.readouterr().out
+    assert main(["compare", str(a), str(b), str(a)]) == 2
+    assert "compare takes reports in pairs" in capsys.readouterr().err
+
 
 def test_cli_evaluate_refuses_other_classes(checkpoint, dataset_root, tmp_path, capsys):
     ckpt = torch.load(checkpoint, weights_only=True)

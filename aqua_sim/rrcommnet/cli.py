@@ -324,16 +324,21 @@ def register(subparsers) -> None:
 
     p = subparsers.add_parser(
         "compare",
-        help="clip-by-clip comparison of two saved evaluate reports, with McNemar's test",
+        help="clip-by-clip comparison of saved evaluate reports, with McNemar's test",
         description="Compare two models scored by `aqua-sim evaluate` on the same clips: the "
         "clips each got right, those only one of them got right (overall, per message, per "
         "water) and the exact McNemar p-value, the chance of a split of the disagreeing clips "
-        "at least that uneven if each were a coin toss. Reads metrics.json; runs no model.",
+        "at least that uneven if each were a coin toss. Given several pairs (A1 B1 A2 B2 ..., "
+        "e.g. two recipes at seeds 0, 1, 2), it prints each pair's counts and one test over "
+        "their summed disagreeing clips. Reads metrics.json; runs no model.",
     )
     p.add_argument(
-        "report_a", metavar="A", help="metrics.json of an evaluate report, or its folder"
+        "reports",
+        nargs="+",
+        metavar="REPORT",
+        help="metrics.json files of evaluate reports, or their folders: A B, or pairs "
+        "A1 B1 A2 B2 ... to pool",
     )
-    p.add_argument("report_b", metavar="B", help="the report to compare A with")
     p.add_argument(
         "--conditions",
         type=comma_list,
@@ -341,7 +346,12 @@ def register(subparsers) -> None:
         help="comma-separated condition ids: compare only the clips in these waters "
         "(default: all the reports' clips)",
     )
-    p.add_argument("--out", metavar="DIR", help="also write compare.md and compare.json into DIR")
+    p.add_argument(
+        "--out",
+        metavar="DIR",
+        help="also write compare.md and compare.json into DIR (with several pairs: the pooled "
+        "table, and every pair's full comparison in compare.json)",
+    )
     p.set_defaults(handler=_compare)
 
     p = subparsers.add_parser(
@@ -516,11 +526,22 @@ def _compare(args: argparse.Namespace) -> int:
     from aqua_sim.rrcommnet import compare
 
     try:
-        result = compare.compare_reports(args.report_a, args.report_b, conditions=args.conditions)
-        table = compare.comparison_table(result)
+        if len(args.reports) % 2:
+            raise ValueError(
+                f"compare takes reports in pairs (A B, or A1 B1 A2 B2 ...), got "
+                f"{len(args.reports)}: {' '.join(args.reports)}"
+            )
+        pairs = list(zip(args.reports[::2], args.reports[1::2], strict=True))
+        results = [compare.compare_reports(a, b, conditions=args.conditions) for a, b in pairs]
+        if len(results) == 1:
+            saved, table = results[0], compare.comparison_table(results[0])
+        else:
+            pooled = compare.pool_comparisons(results)
+            saved = {"pairs": results, "pooled": pooled}
+            table = compare.pooled_table(results, pooled)
         if args.out:
             write_text(Path(args.out) / "compare.md", table)
-            write_json(Path(args.out) / "compare.json", result)
+            write_json(Path(args.out) / "compare.json", saved)
     except (OSError, ValueError) as exc:
         return _user_error(exc)
     print(table, end="")

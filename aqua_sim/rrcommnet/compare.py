@@ -4,7 +4,9 @@ Two accuracies on the same few hundred clips differ by chance more often than in
 what matters is the clips on which the models disagree. ``compare_reports`` counts them (only A
 right, only B right) overall, per message and per water, and gives the exact McNemar p-value:
 the chance of a split of the disagreeing clips at least that uneven if each of them were a
-fair coin toss between the two models.
+fair coin toss between the two models. ``pool_comparisons`` sums the disagreeing clips of
+several such pairs (two recipes, one pair per seed) into one test, since a single pair mixes the
+recipes' difference with the seeds'.
 """
 
 from __future__ import annotations
@@ -78,6 +80,36 @@ def compare_reports(
         "per_message": {k: v for k, v in per_message.items() if v["clips"]},
         "per_condition": per_condition,
     }
+
+
+_SUMMED = ("clips", "correct_a", "correct_b", "only_a", "only_b", "both", "neither")
+
+
+def pool_comparisons(results: Sequence[dict]) -> dict:
+    """One exact McNemar test over several ``compare_reports`` results: their overall counts
+    summed, so a test clip scored by three pairs of models counts three times, once a pair."""
+    if not results:
+        raise ValueError("pool_comparisons needs at least one comparison")
+    pooled = {k: sum(r["overall"][k] for r in results) for k in _SUMMED}
+    pooled["mcnemar_p"] = mcnemar_exact_p(pooled["only_a"], pooled["only_b"])
+    return pooled
+
+
+def pooled_table(results: Sequence[dict], pooled: dict) -> str:
+    """Markdown: one row per pair (A = its first report), then the pooled row."""
+    head = (
+        "| pair (A / B) | clips | A correct | B correct | only A | only B | McNemar p |\n"
+        "|---|---:|---:|---:|---:|---:|---:|"
+    )
+    lines = [
+        f"{len(results)} pairs pooled: A got {pooled['only_a']} clips right that B missed, B "
+        f"{pooled['only_b']} that A missed; exact McNemar p = {pooled['mcnemar_p']:.3g}",
+        "",
+        head,
+    ]
+    lines += [_row(f"{r['a']} / {r['b']}", r["overall"]) for r in results]
+    lines.append(_row("pooled", pooled))
+    return "\n".join(lines) + "\n"
 
 
 def _row(label: str, c: dict) -> str:
