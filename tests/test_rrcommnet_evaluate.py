@@ -471,6 +471,7 @@ def test_cli_compare_counts_the_clips_each_report_got_right(two_models_scored, t
     assert f"{fewer}: scored {o['clips'] - 1} clips" in capsys.readouterr().err
 
     # Several pairs pool their disagreeing clips: (A, B) and (B, A) cancel to an even split.
+    assert o["only_a"] != o["only_b"]  # so that the pooled split below differs from A-B's
     pairs = [str(a), str(b), str(b), str(a)]
     assert main(["compare", *pairs, "--out", str(tmp_path / "pool")]) == 0
     printed = capsys.readouterr().out
