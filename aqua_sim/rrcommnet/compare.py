@@ -82,34 +82,37 @@ def compare_reports(
     }
 
 
-_SUMMED = ("clips", "correct_a", "correct_b", "only_a", "only_b", "both", "neither")
-
-
 def pool_comparisons(results: Sequence[dict]) -> dict:
     """One exact McNemar test over several ``compare_reports`` results: their overall counts
     summed, so a test clip scored by three pairs of models counts three times, once a pair."""
     if not results:
         raise ValueError("pool_comparisons needs at least one comparison")
-    pooled = {k: sum(r["overall"][k] for r in results) for k in _SUMMED}
+    counts = [k for k in results[0]["overall"] if k != "mcnemar_p"]  # the keys of _counts
+    pooled = {k: sum(r["overall"][k] for r in results) for k in counts}
     pooled["mcnemar_p"] = mcnemar_exact_p(pooled["only_a"], pooled["only_b"])
     return pooled
 
 
 def pooled_table(results: Sequence[dict], pooled: dict) -> str:
     """Markdown: one row per pair (A = its first report), then the pooled row."""
-    head = (
-        "| pair (A / B) | clips | A correct | B correct | only A | only B | McNemar p |\n"
-        "|---|---:|---:|---:|---:|---:|---:|"
-    )
     lines = [
         f"{len(results)} pairs pooled: A got {pooled['only_a']} clips right that B missed, B "
         f"{pooled['only_b']} that A missed; exact McNemar p = {pooled['mcnemar_p']:.3g}",
         "",
-        head,
+        _head("pair (A / B)", "A", "B"),
     ]
     lines += [_row(f"{r['a']} / {r['b']}", r["overall"]) for r in results]
     lines.append(_row("pooled", pooled))
     return "\n".join(lines) + "\n"
+
+
+def _head(label: str, a: str, b: str) -> str:
+    """Markdown header of a count table: a first column ``label``, then A's and B's counts."""
+    first = f"| {label} |" if label else "| |"
+    return (
+        f"{first} clips | {a} correct | {b} correct | only {a} | only {b} | McNemar p |\n"
+        "|---|---:|---:|---:|---:|---:|---:|"
+    )
 
 
 def _row(label: str, c: dict) -> str:
@@ -123,10 +126,6 @@ def comparison_table(result: dict) -> str:
     """Markdown: overall, then per message and per water, A's and B's correct clips, the clips
     only one of them got right, and the exact McNemar p of each row."""
     a, b, o = result["a"], result["b"], result["overall"]
-    head = (
-        f"| | clips | {a} correct | {b} correct | only {a} | only {b} | McNemar p |\n"
-        "|---|---:|---:|---:|---:|---:|---:|"
-    )
     lines = [
         f"A = {a} ({result['reports'][0]}), B = {b} ({result['reports'][1]})",
         f"accuracy: A {100 * o['correct_a'] / o['clips']:.2f} %, "
@@ -136,10 +135,10 @@ def comparison_table(result: dict) -> str:
         "",
         "Per message (those on which they disagree):",
         "",
-        head,
+        _head("", a, b),
         _row("all", o),
     ]
     lines += [_row(m, c) for m, c in result["per_message"].items() if c["only_a"] + c["only_b"]]
-    lines += ["", "Per water:", "", head.replace("| | clips", "| water | clips", 1)]
+    lines += ["", "Per water:", "", _head("water", a, b)]
     lines += [_row(w, c) for w, c in result["per_condition"].items()]
     return "\n".join(lines) + "\n"
