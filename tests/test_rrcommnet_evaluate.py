@@ -476,7 +476,7 @@ def test_cli_compare_counts_the_clips_each_report_got_right(two_models_scored, t
     assert main(["compare", *pairs, "--out", str(tmp_path / "pool")]) == 0
     printed = capsys.readouterr().out
     saved = json.loads((tmp_path / "pool" / "compare.json").read_text())
-    assert [p["overall"] for p in saved["pairs"]][0] == o
+    assert saved["pairs"][0]["overall"] == o
     pooled = saved["pooled"]
     assert pooled["clips"] == 2 * o["clips"] and pooled["correct_a"] == pooled["correct_b"]
     assert pooled["only_a"] == pooled["only_b"] == o["only_a"] + o["only_b"]
