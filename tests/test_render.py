@@ -193,6 +193,55 @@ def test_missing_gl_gives_an_error_naming_the_debian_packages():
     assert "libosmesa6" in out.stdout
 
 
+_RENDER_IN_SUBPROCESS = (
+    "import hashlib, numpy as np\n"
+    "from aqua_sim import render\n"
+    "from aqua_sim.conditions import load_conditions\n"
+    "from aqua_sim.gestures import load_gestures\n"
+    "from aqua_sim.simulate import simulate_gesture\n"
+    "c = load_conditions()['pool_outdoor_sunny']\n"
+    "t = simulate_gesture(load_gestures()['yes'], rng=np.random.default_rng(0), water=c.water,\n"
+    "                     fps=4.0, start_pos_m=c.start_pos_m)\n"
+    "with render.ClipRenderer(c, 64, 48, scene_rng=np.random.default_rng(0)) as r:\n"
+    "    frames = list(r.render_clip(t, np.random.default_rng(0)))[:3]\n"
+    "print(render.GL_BACKEND, hashlib.sha256(b''.join(f.rgb.tobytes() for f in frames)).hexdigest(),\n"
+    "      int(np.isfinite(frames[0].bbox_xyxy).all()), float(frames[0].rgb.std()))\n"
+)
+
+
+def _egl_libraries() -> list[str]:
+    """Paths of the EGL loader libraries the dynamic linker knows (``ldconfig -p``)."""
+    out = subprocess.run(["ldconfig", "-p"], capture_output=True, text=True).stdout
+    return sorted({ln.split("=>")[-1].strip() for ln in out.splitlines() if "libEGL" in ln})
+
+
+def test_without_egl_rendering_falls_back_to_osmesa_with_the_same_frames():
+    """A machine without EGL: the EGL libraries are hidden (bind-mounted over by /dev/null in a
+    private mount namespace, which needs root), MUJOCO_GL is unset, and the renderer must pick
+    OSMesa by itself and draw what an explicit MUJOCO_GL=osmesa draws."""
+    libs = _egl_libraries()
+    if not libs or subprocess.run(["unshare", "-m", "true"], capture_output=True).returncode:
+        pytest.skip("needs the EGL libraries and a private mount namespace (unshare -m, root)")
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    hide = "".join(f"mount --bind /dev/null {lib} && " for lib in libs)
+    script = f"{hide}exec {sys.executable} -c \"$AQUA_SIM_CODE\""
+    env["AQUA_SIM_CODE"] = _RENDER_IN_SUBPROCESS
+    fallback = subprocess.run(
+        ["unshare", "-m", "sh", "-c", script], env=env, capture_output=True, text=True
+    )
+    assert fallback.returncode == 0, fallback.stderr
+    explicit = subprocess.run(
+        [sys.executable, "-c", _RENDER_IN_SUBPROCESS],
+        env=dict(env, MUJOCO_GL="osmesa", PYOPENGL_PLATFORM="osmesa"),
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert explicit.returncode == 0, explicit.stderr
+    backend, digest, in_view, spread = fallback.stdout.split()
+    assert backend == "osmesa"
+    assert in_view == "1" and float(spread) > 5.0, "the robot in view on a non-blank frame"
+    assert explicit.stdout.split() == ["osmesa", digest, in_view, spread]
+
+
 # ------------------------------------------------------------------ the water, rendered
 
 
