@@ -204,8 +204,9 @@ _RENDER_IN_SUBPROCESS = (
     "                     fps=4.0, start_pos_m=c.start_pos_m)\n"
     "with render.ClipRenderer(c, 64, 48, scene_rng=np.random.default_rng(0)) as r:\n"
     "    frames = list(r.render_clip(t, np.random.default_rng(0)))[:3]\n"
-    "print(render.GL_BACKEND, hashlib.sha256(b''.join(f.rgb.tobytes() for f in frames)).hexdigest(),\n"
-    "      int(np.isfinite(frames[0].bbox_xyxy).all()), float(frames[0].rgb.std()))\n"
+    "digest = hashlib.sha256(b''.join(f.rgb.tobytes() for f in frames)).hexdigest()\n"
+    "print(render.GL_BACKEND, digest, int(np.isfinite(frames[0].bbox_xyxy).all()),\n"
+    "      float(frames[0].rgb.std()))\n"
 )
 
 
