@@ -225,7 +225,7 @@ def test_without_egl_rendering_falls_back_to_osmesa_with_the_same_frames():
         pytest.skip("needs the EGL libraries and a private mount namespace (unshare -m, root)")
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
     hide = "".join(f"mount --bind /dev/null {lib} && " for lib in libs)
-    script = f"{hide}exec {sys.executable} -c \"$AQUA_SIM_CODE\""
+    script = f'{hide}exec {sys.executable} -c "$AQUA_SIM_CODE"'
     env["AQUA_SIM_CODE"] = _RENDER_IN_SUBPROCESS
     fallback = subprocess.run(
         ["unshare", "-m", "sh", "-c", script], env=env, capture_output=True, text=True
