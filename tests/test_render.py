@@ -8,6 +8,7 @@ import dataclasses
 import functools
 import math
 import os
+import shlex
 import subprocess
 import sys
 import warnings
@@ -224,8 +225,8 @@ def test_without_egl_rendering_falls_back_to_osmesa_with_the_same_frames():
     if not libs or subprocess.run(["unshare", "-m", "true"], capture_output=True).returncode:
         pytest.skip("needs the EGL libraries and a private mount namespace (unshare -m, root)")
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
-    hide = "".join(f"mount --bind /dev/null {lib} && " for lib in libs)
-    script = f'{hide}exec {sys.executable} -c "$AQUA_SIM_CODE"'
+    hide = "".join(f"mount --bind /dev/null {shlex.quote(lib)} && " for lib in libs)
+    script = f'{hide}exec {shlex.quote(sys.executable)} -c "$AQUA_SIM_CODE"'
     env["AQUA_SIM_CODE"] = _RENDER_IN_SUBPROCESS
     fallback = subprocess.run(
         ["unshare", "-m", "sh", "-c", script], env=env, capture_output=True, text=True
