@@ -9,6 +9,7 @@ import functools
 import math
 import os
 import shlex
+import shutil
 import subprocess
 import sys
 import warnings
@@ -222,10 +223,16 @@ def test_without_egl_rendering_falls_back_to_osmesa_with_the_same_frames():
     private mount namespace, which needs root), MUJOCO_GL is unset, and the renderer must pick
     OSMesa by itself and draw what an explicit MUJOCO_GL=osmesa draws."""
     libs = _egl_libraries()
-    if not libs or subprocess.run(["unshare", "-m", "true"], capture_output=True).returncode:
+    hide = "".join(f"mount --bind /dev/null {shlex.quote(lib)} && " for lib in libs)
+    can_hide = (
+        bool(libs and shutil.which("unshare"))
+        and not subprocess.run(
+            ["unshare", "-m", "sh", "-c", f"{hide}true"], capture_output=True
+        ).returncode
+    )
+    if not can_hide:
         pytest.skip("needs the EGL libraries and a private mount namespace (unshare -m, root)")
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
-    hide = "".join(f"mount --bind /dev/null {shlex.quote(lib)} && " for lib in libs)
     script = f'{hide}exec {shlex.quote(sys.executable)} -c "$AQUA_SIM_CODE"'
     env["AQUA_SIM_CODE"] = _RENDER_IN_SUBPROCESS
     fallback = subprocess.run(
@@ -239,7 +246,7 @@ def test_without_egl_rendering_falls_back_to_osmesa_with_the_same_frames():
     )  # fmt: skip
     assert explicit.returncode == 0, explicit.stderr
     backend, digest, in_view, spread = fallback.stdout.split()
-    assert backend == "osmesa"
+    assert backend == "osmesa", f"EGL still found with {libs} hidden"
     assert in_view == "1" and float(spread) > 5.0, "the robot in view on a non-blank frame"
     assert explicit.stdout.split() == ["osmesa", digest, in_view, spread]
 
