@@ -6,7 +6,8 @@ Prints, as medians over ``--repeats`` timed runs after one warm-up run:
   for RRCommNet (64 x 112 x 112), RRCommNet-Skip (32 x 112 x 112) and the CPU variant
   (``rrcommnet-cpu``, 32 x 64 x 64), in float32 (default layout and channels-last 3D) and in
   bfloat16 autocast + channels-last (only where the CPU has oneDNN's bfloat16 kernels: without
-  them it is over 100x slower, and the trainer runs float32);
+  them it is over 100x slower). The trainer's column is bfloat16 where the CPU has it natively
+  (AVX-512 BF16 or AMX), else float32 + channels-last (emulated bfloat16 is slower);
 * the time of the paper's test input, one window in 10 crops (a ``[10, T, 3, s, s]`` batch),
   for the same models and precisions;
 * the effect of glibc's allocator settings on the full model's training step (off, set at run
@@ -210,10 +211,14 @@ def main() -> int:
     print(f"load average at start: {load_average()}")
     from aqua_sim.rrcommnet import runtime
 
+    # bf16 is measured where oneDNN has kernels for it (native or emulated); the trainer uses it
+    # only where the CPU has native bfloat16 (``runtime.autocast_dtype``).
     precisions = PRECISIONS if runtime.cpu_has_bf16_kernels() else PRECISIONS[:2]
-    trainer = precisions[-1]  # what the trainer runs here by default
-    if trainer != "bf16":
+    trainer = "bf16" if runtime.cpu_has_native_bf16() and "bf16" in precisions else "fp32-cl"
+    if "bf16" not in precisions:
         print("no oneDNN bfloat16 kernels on this CPU: bf16 not measured, the trainer runs fp32")
+    elif trainer != "bf16":
+        print("bfloat16 is emulated on this CPU (no AVX-512 BF16 or AMX): the trainer runs fp32")
     common = ["--repeats", str(repeats), "--threads", str(args.threads)]
     if args.frames is not None:
         common += ["--frames", str(args.frames)]

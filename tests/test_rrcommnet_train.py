@@ -116,20 +116,26 @@ def test_float32_without_channels_last_trains_too(dataset_root, tmp_path):
     assert summary["history"][0]["train_loss"] > 0
 
 
-def test_cpu_autocast_only_where_the_cpu_has_bf16_kernels(monkeypatch):
+def test_cpu_autocast_only_where_the_cpu_has_native_bf16(monkeypatch):
     monkeypatch.setattr(runtime, "cpu_has_bf16_kernels", lambda: True)
+    monkeypatch.setattr(runtime, "cpu_has_native_bf16", lambda: True)
     assert runtime.autocast_dtype(CPU, cpu_bf16=True) is torch.bfloat16
     assert runtime.autocast_dtype(CPU, cpu_bf16=False) is None
+    # oneDNN's emulated bfloat16 (AVX-512 without BF16) is slower than float32: not used.
+    monkeypatch.setattr(runtime, "cpu_has_native_bf16", lambda: False)
+    assert runtime.autocast_dtype(CPU, cpu_bf16=True) is None
     monkeypatch.setattr(runtime, "cpu_has_bf16_kernels", lambda: False)
     assert runtime.autocast_dtype(CPU, cpu_bf16=True) is None
     monkeypatch.undo()
     cpuinfo = Path("/proc/cpuinfo")
     if platform.machine() != "x86_64" or not cpuinfo.is_file():
         return
-    # oneDNN's bfloat16 kernels need AVX-512 BW, VL and DQ: the probe agrees with the flags.
+    # The probes agree with the CPU's flags: oneDNN's bfloat16 kernels need AVX-512 BW, VL
+    # and DQ; native bfloat16 is AVX-512 BF16 or AMX.
     lines = cpuinfo.read_text().splitlines()
     flags = set(next(ln for ln in lines if ln.startswith("flags")).split())
     assert runtime.cpu_has_bf16_kernels() == ({"avx512bw", "avx512vl", "avx512dq"} <= flags)
+    assert runtime.cpu_has_native_bf16() == bool({"avx512_bf16", "amx_tile"} & flags)
 
 
 def test_bad_runs_are_refused(dataset_root, tmp_path):

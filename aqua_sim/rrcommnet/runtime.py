@@ -1,8 +1,10 @@
 """Where and how the network runs: device, mixed precision, memory layout, glibc's allocator.
 
-Measured on a 2-core AVX-512 CPU (BENCHMARKS.md): channels-last 3D plus bfloat16 autocast is
-2-3x faster than fp32. On a CPU without oneDNN's bfloat16 kernels (AVX2 only, e.g. an AMD Zen 1
-EPYC) bfloat16 is over 100x slower than fp32, so autocast is used only where oneDNN has them.
+Measured on 2-core CPUs (BENCHMARKS.md): channels-last 3D plus bfloat16 autocast is 2-3x
+faster than fp32 where the CPU does bfloat16 in hardware (AVX-512 BF16 or AMX). Where oneDNN
+only emulates it (AVX-512 without BF16, e.g. a Skylake-SP Xeon) bfloat16 is 2-3.5x slower than
+fp32, and without oneDNN's bfloat16 kernels at all (AVX2 only, e.g. an AMD Zen 1 EPYC) over
+100x slower, so autocast is used only where the CPU has native bfloat16.
 glibc returning freed activation memory to the OS with ``munmap`` and faulting it back in on
 the next step costs up to half the step time, which ``tune_glibc_malloc`` avoids. On CUDA,
 autocast runs bfloat16 where the GPU supports it, else float16 with a gradient scaler.
@@ -106,12 +108,24 @@ def cpu_has_bf16_kernels() -> bool:
         return False
 
 
+def cpu_has_native_bf16() -> bool:
+    """Whether the CPU computes bfloat16 in hardware (x86 AVX-512 BF16 or AMX), where bfloat16
+    autocast pays off; oneDNN's emulation on other AVX-512 CPUs is slower than float32."""
+    probes = ("_is_avx512_bf16_supported", "_is_amx_tile_supported")
+    try:
+        return any(bool(getattr(torch.cpu, name, lambda: False)()) for name in probes)
+    except RuntimeError:  # private probes; assume the worst when one fails
+        return False
+
+
 def autocast_dtype(device: torch.device, *, cpu_bf16: bool) -> torch.dtype | None:
     """The autocast dtype, or None for plain fp32: always mixed precision on CUDA; on a CPU
-    bfloat16 when asked for (``cpu_bf16``) and the CPU has the kernels for it."""
+    bfloat16 when asked for (``cpu_bf16``) and the CPU has native bfloat16 with oneDNN's
+    kernels for it."""
     if device.type == "cuda":
         return torch.bfloat16 if torch.cuda.is_bf16_supported() else torch.float16
-    return torch.bfloat16 if cpu_bf16 and cpu_has_bf16_kernels() else None
+    fast = cpu_has_native_bf16() and cpu_has_bf16_kernels()
+    return torch.bfloat16 if cpu_bf16 and fast else None
 
 
 def autocast(device: torch.device, dtype: torch.dtype | None):

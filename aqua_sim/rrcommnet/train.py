@@ -441,7 +441,11 @@ def train(options: TrainOptions) -> dict:
     device = runtime.pick_device(options.device)
     amp_dtype = runtime.autocast_dtype(device, cpu_bf16=options.bf16)
     if device.type == "cpu" and options.bf16 and amp_dtype is None:
-        print("this CPU has no bfloat16 kernels (oneDNN): training in float32", file=sys.stderr)
+        print(
+            "this CPU has no native bfloat16 (AVX-512 BF16 or AMX), where float32 is faster: "
+            "training in float32",
+            file=sys.stderr,
+        )
     ckpt = None
     if options.resume:
         ckpt = load_checkpoint(last_path)
