@@ -101,8 +101,8 @@ def _add_runtime_arguments(p: argparse.ArgumentParser) -> None:
         "--fp32",
         action="store_true",
         help="CPU: plain float32 instead of bfloat16 autocast, which is used only where the "
-        "CPU has native bfloat16 (AVX-512 BF16 or AMX; elsewhere float32 is faster and is "
-        "used anyway; CUDA always uses AMP)",
+        "CPU has native bfloat16 (x86 AVX-512 BF16 or AMX; elsewhere float32 is used anyway, "
+        "being faster on AVX-512 without BF16 and on AVX2; CUDA always uses AMP)",
     )
     p.add_argument("--device", default="auto", help="auto (CUDA when present), cpu, cuda, cuda:N")
     p.add_argument(
