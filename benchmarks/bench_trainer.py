@@ -211,10 +211,11 @@ def main() -> int:
     print(f"load average at start: {load_average()}")
     from aqua_sim.rrcommnet import runtime
 
-    # bf16 is measured where oneDNN has kernels for it (native or emulated); the trainer uses it
-    # only where the CPU has native bfloat16 (``runtime.autocast_dtype``).
+    # bf16 is measured where oneDNN has kernels for it (native or emulated); the trainer's
+    # column is what the trainer picks by default here.
     precisions = PRECISIONS if runtime.cpu_has_bf16_kernels() else PRECISIONS[:2]
-    trainer = "bf16" if runtime.cpu_has_native_bf16() and "bf16" in precisions else "fp32-cl"
+    cpu_default = runtime.autocast_dtype(torch.device("cpu"), cpu_bf16=True)
+    trainer = "bf16" if cpu_default is torch.bfloat16 else "fp32-cl"
     if "bf16" not in precisions:
         print("no oneDNN bfloat16 kernels on this CPU: bf16 not measured, the trainer runs fp32")
     elif trainer != "bf16":

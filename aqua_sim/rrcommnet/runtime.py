@@ -124,8 +124,8 @@ def autocast_dtype(device: torch.device, *, cpu_bf16: bool) -> torch.dtype | Non
     kernels for it."""
     if device.type == "cuda":
         return torch.bfloat16 if torch.cuda.is_bf16_supported() else torch.float16
-    fast = cpu_has_native_bf16() and cpu_has_bf16_kernels()
-    return torch.bfloat16 if cpu_bf16 and fast else None
+    use_bf16 = cpu_bf16 and cpu_has_native_bf16() and cpu_has_bf16_kernels()
+    return torch.bfloat16 if use_bf16 else None
 
 
 def autocast(device: torch.device, dtype: torch.dtype | None):
