@@ -178,6 +178,8 @@ def _prepare_out_dir(out_dir: Path, description: dict, overwrite: bool) -> None:
             elif path.exists() or path.is_symlink():
                 path.unlink()
     files.remove_stale_temporaries(out_dir)
+    # The listing comes back only when every planned clip is in (``_finalize``).
+    (out_dir / files.CHECKSUMS).unlink(missing_ok=True)
     files.write_json(existing, description)
     labels = [c["label"] for c in description["classes"]]
     files.write_text(out_dir / files.CLASS_IND, files.class_index_text(labels))
@@ -206,8 +208,10 @@ def _finished_records(out_dir: Path, jobs: list[ClipJob], layers: bool) -> dict[
     return done
 
 
-def _finalize(out_dir: Path, jobs: list[ClipJob]) -> None:
-    """Metadata and annotation lists, sorted by clip id, written atomically."""
+def _finalize(out_dir: Path, jobs: list[ClipJob], layers: bool) -> None:
+    """Metadata and annotation lists, sorted by clip id, written atomically; then, if every
+    planned clip is in, ``SHA256SUMS`` over all their files (so its presence means complete)."""
+    finished = set()
     for split in files.SPLITS:
         if not any(j.split == split for j in jobs):
             continue
@@ -217,6 +221,10 @@ def _finalize(out_dir: Path, jobs: list[ClipJob]) -> None:
         files.write_text(
             out_dir / "annotations" / f"{split}.txt", files.annotation_lines(split, records)
         )
+        finished.update(r["clip_id"] for r in records)
+    if all(j.clip_id in finished for j in jobs):
+        paths = [p for j in jobs for p in paths_for(out_dir, j, layers) if p is not None]
+        files.write_text(out_dir / files.CHECKSUMS, files.checksums_text(out_dir, paths))
 
 
 def generate_dataset(
@@ -309,8 +317,8 @@ def generate_dataset(
                 progress,
             )
         finally:
-            # 5. Sorted metadata and annotation lists, whatever happened.
-            _finalize(out_dir, jobs)
+            # 5. Sorted metadata and annotation lists, whatever happened; SHA256SUMS if complete.
+            _finalize(out_dir, jobs, bool(layers))
     return report
 
 

@@ -195,7 +195,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=run_preview)
 
     p = sub.add_parser(
-        "validate", help="check that every file of a dataset decodes and agrees with the metadata"
+        "validate",
+        help="check that every file of a dataset decodes and agrees with the metadata and "
+        "SHA256SUMS",
     )
     p.add_argument("out", metavar="OUT", help="dataset folder")
     p.add_argument(
@@ -340,7 +342,10 @@ def run_validate(args: argparse.Namespace) -> int:
     for line in report.problems:
         print(f"problem: {line}")
     verdict = "OK" if report.ok else f"{len(report.problems)} problem(s)"
-    print(f"{verdict}: {report.clips} clips, {report.frames} frames checked in {args.out}")
+    print(
+        f"{verdict}: {report.clips} clips, {report.frames} frames, "
+        f"{report.checksummed} checksums checked in {args.out}"
+    )
     return 0 if report.ok else 1
 
 

@@ -13,11 +13,13 @@ Layout (see README, "The dataset")::
     OUT/annotations/{train,test}.txt
     OUT/ground_truth/<clip>.npz
     OUT/layers/<clip>.npz          (only with --layers)
+    OUT/SHA256SUMS                 (once every planned clip is in: ``sha256sum -c`` checks it)
 """
 
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import io
 import json
 import os
@@ -32,8 +34,18 @@ DATASET_JSON = "dataset.json"
 CLASS_IND = "classInd.txt"
 METADATA = "metadata.jsonl"
 LOCK_FILE = ".generate.lock"
+CHECKSUMS = "SHA256SUMS"
 # Entries of OUT that the generator owns; ``--overwrite`` removes exactly these.
-OWNED_ENTRIES = (DATASET_JSON, CLASS_IND, "train", "test", "annotations", "ground_truth", "layers")
+OWNED_ENTRIES = (
+    DATASET_JSON,
+    CLASS_IND,
+    CHECKSUMS,
+    "train",
+    "test",
+    "annotations",
+    "ground_truth",
+    "layers",
+)
 DEPTH_UNIT_M = 0.001  # depth layer stored as uint16 millimetres
 DEPTH_MAX_M = 65.535  # 65535 mm: this far or farther, or no geometry (open water)
 _ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)  # fixed member time stamp: npz bytes depend on content only
@@ -100,6 +112,36 @@ def remove_stale_temporaries(out_dir: Path) -> int:
                 tmp.unlink(missing_ok=True)
                 removed += 1
     return removed
+
+
+# -- checksums -------------------------------------------------------------------------------
+
+
+def file_sha256(path: str | os.PathLike) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def checksums_text(out_dir: Path, paths: Iterable[Path]) -> str:
+    """``sha256sum`` lines (digest, two spaces, path relative to ``out_dir``), sorted by path."""
+    names = sorted(Path(p).relative_to(out_dir).as_posix() for p in paths)
+    return "".join(f"{file_sha256(out_dir / name)}  {name}\n" for name in names)
+
+
+def read_checksums(path: Path) -> dict[str, str]:
+    """``{relative path: hex digest}`` of a ``sha256sum`` listing; ValueError names a bad line."""
+    entries = {}
+    for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+        digest, sep, name = line.partition("  ")
+        hex_digest = len(digest) == 64 and all(c in "0123456789abcdef" for c in digest)
+        if not sep or not name or not hex_digest:
+            raise ValueError(f"line {number} is not '<sha256>  <path>': {line[:80]!r}")
+        entries[name] = digest
+    return entries
 
 
 # -- npz with deterministic bytes -----------------------------------------------------------

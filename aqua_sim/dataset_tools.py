@@ -1,10 +1,10 @@
 """Tools on a finished dataset: validate it, export it to frame folders, preview one clip.
 
 ``validate`` decodes every video and checks it against the metadata, the annotation lists, the
-class index and the ground truth. ``export_frames`` writes the frame-folder layout of the
-original RRCommNet and Late-Temporal-BERT trainers (``<clip>/img_00001.jpg`` and split files
-of ``<clip_dir> <num_frames> <label>``). ``preview`` renders one clip exactly as the dataset
-would and lays its frames out on a contact sheet.
+class index, the ground truth and the ``SHA256SUMS`` listing. ``export_frames`` writes the
+frame-folder layout of the original RRCommNet and Late-Temporal-BERT trainers
+(``<clip>/img_00001.jpg`` and split files of ``<clip_dir> <num_frames> <label>``). ``preview``
+renders one clip exactly as the dataset would and lays its frames out on a contact sheet.
 """
 
 from __future__ import annotations
@@ -42,6 +42,7 @@ class ValidationReport:
     out_dir: Path
     clips: int = 0
     frames: int = 0
+    checksummed: int = 0  # files whose SHA-256 was checked against SHA256SUMS
     problems: list[str] = dataclasses.field(default_factory=list)
     warnings: list[str] = dataclasses.field(default_factory=list)
 
@@ -106,6 +107,7 @@ def validate_dataset(out_dir: str | os.PathLike, *, decode: bool = True) -> Vali
             name = mp4.relative_to(out_dir / split).as_posix()
             if name not in listed:
                 problem(f"{split}/{name} is not in {files.METADATA} (left by an interrupted run?)")
+    _check_checksums(out_dir, report)
     leftovers = [p for p in out_dir.rglob(".*.tmp")]
     if leftovers:
         report.warnings.append(
@@ -113,6 +115,37 @@ def validate_dataset(out_dir: str | os.PathLike, *, decode: bool = True) -> Vali
             "(the next generate run removes them)"
         )
     return report
+
+
+def _check_checksums(out_dir: Path, report: ValidationReport) -> None:
+    """Every clip file against ``SHA256SUMS``: changed, missing and unlisted files."""
+    path = out_dir / files.CHECKSUMS
+    if not path.is_file():
+        report.warnings.append(
+            f"no {files.CHECKSUMS}: the run that made this dataset did not finish, or predates "
+            "it; rerun the same generate command to finish it and write the listing"
+        )
+        return
+    try:
+        listed = files.read_checksums(path)
+    except (OSError, ValueError) as exc:
+        report.problems.append(f"{files.CHECKSUMS}: {exc}")
+        return
+    on_disk = {
+        p.relative_to(out_dir).as_posix()
+        for pattern in ("train/*/*.mp4", "test/*/*.mp4", "ground_truth/*.npz", "layers/*.npz")
+        for p in out_dir.glob(pattern)
+    }
+    for name, digest in sorted(listed.items()):
+        if name not in on_disk:
+            report.problems.append(f"{name}: listed in {files.CHECKSUMS} but missing")
+        elif files.file_sha256(out_dir / name) != digest:
+            report.problems.append(
+                f"{name}: its SHA-256 differs from {files.CHECKSUMS} (changed since generated)"
+            )
+    for name in sorted(on_disk - listed.keys()):
+        report.problems.append(f"{name}: not listed in {files.CHECKSUMS}")
+    report.checksummed = len(listed)
 
 
 def _check_clip(out_dir, split, record, labels, geometry, layers, decode, report) -> None:

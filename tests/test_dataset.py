@@ -5,6 +5,7 @@ small size with the real simulator and renderer: the files round-trip, a run kil
 and resumed is byte for byte an uninterrupted one, the worker count changes nothing.
 """
 
+import hashlib
 import json
 import os
 import signal
@@ -380,9 +381,19 @@ def test_tiny_dataset_round_trips(reference):
             assert layers["mask"].any(axis=(1, 2)).any()  # the robot is in view
             robot_depth = layers["depth_m"][layers["mask"]]
             assert 0.5 < np.median(robot_depth) < 10.0  # camera 1.5-5 m from the speaker
+    # SHA256SUMS: every clip file (video, ground truth, layers), sha256sum's format, sorted.
+    listing = (reference / "SHA256SUMS").read_text().splitlines()
+    names = [line.split("  ", 1)[1] for line in listing]
+    assert names == sorted(names) and len(names) == 4 * 3
+    clip_files = [*reference.glob("*/*/*.mp4"), *reference.glob("*/*.npz")]
+    assert set(names) == {p.relative_to(reference).as_posix() for p in clip_files}
+    for line in listing:
+        digest, name = line.split("  ", 1)
+        assert digest == hashlib.sha256((reference / name).read_bytes()).hexdigest()
     report = validate_dataset(reference)
     assert report.ok, report.problems
-    assert report.clips == 4 and report.frames == 4 * TINY_FRAMES
+    assert report.clips == 4 and report.frames == 4 * TINY_FRAMES and report.checksummed == 12
+    assert not report.warnings
 
 
 def test_killed_run_resumed_equals_uninterrupted(reference, tmp_path):
@@ -412,6 +423,7 @@ def test_killed_run_resumed_equals_uninterrupted(reference, tmp_path):
         proc.wait()
     listed = sum(len(p.read_text().splitlines()) for p in metadata if p.exists())
     assert 1 <= listed < 4
+    assert not (out / "SHA256SUMS").exists()  # written only once every clip is in
     # Whatever the kill interrupted, nothing named like a finished file is half-written.
     from aqua_sim import video
 
@@ -498,6 +510,37 @@ def test_validate_finds_broken_files(reference, tmp_path):
     assert "is not in metadata.jsonl" in text  # the dropped clip's video is still there
 
 
+def test_validate_checks_every_file_against_sha256sums(reference, tmp_path):
+    import shutil
+
+    from aqua_sim.dataset_tools import validate_dataset
+
+    out = tmp_path / "edited"
+    shutil.copytree(reference, out)
+    truth = sorted((out / "ground_truth").glob("*.npz"))
+    truth[0].unlink()  # listed, now missing
+    lines = (out / "SHA256SUMS").read_text().splitlines()
+    unlisted = next(line for line in lines if line.endswith(".mp4")).split("  ", 1)[1]
+    changed = next(line for line in lines if "layers/" in line).split("  ", 1)[1]
+    edited = [
+        ("0" * 64 + "  " + changed) if line.endswith(changed) else line
+        for line in lines
+        if not line.endswith(unlisted)
+    ]
+    (out / "SHA256SUMS").write_text("\n".join(edited) + "\n")
+    text = "\n".join(validate_dataset(out, decode=False).problems)
+    assert f"ground_truth/{truth[0].name}: listed in SHA256SUMS but missing" in text
+    assert f"{unlisted}: not listed in SHA256SUMS" in text
+    assert f"{changed}: its SHA-256 differs from SHA256SUMS" in text
+    (out / "SHA256SUMS").write_text("not a listing\n")
+    assert "SHA256SUMS: line 1 is not" in "\n".join(validate_dataset(out, decode=False).problems)
+    (out / "SHA256SUMS").unlink()
+    shutil.copy(reference / "ground_truth" / truth[0].name, truth[0])
+    report = validate_dataset(out, decode=False)
+    assert report.ok and report.checksummed == 0
+    assert any("no SHA256SUMS" in w for w in report.warnings)
+
+
 def test_export_to_frame_folders(reference, tmp_path):
     import cv2
 
@@ -568,6 +611,8 @@ def test_a_failing_clip_is_reported_and_the_others_are_made(tmp_path, monkeypatc
     records = (tmp_path / "train" / "metadata.jsonl").read_text().splitlines()
     assert [json.loads(r)["label"] for r in records] == ["NO"]
     assert not list(tmp_path.rglob(f"{failing}*"))  # nothing of the failed clip is left
+    assert not (tmp_path / "SHA256SUMS").exists()  # the dataset is not complete
     monkeypatch.delenv(FAULT_ENV)
     assert main(argv) == 0  # the rerun makes only the missing clip
     assert "2 of 2 clips" in capsys.readouterr().out
+    assert len((tmp_path / "SHA256SUMS").read_text().splitlines()) == 2 * 2
