@@ -34,7 +34,8 @@ def main() -> None:
     a = parser.parse_args()
     d2, margin = needed_margin(a.b0, a.c0, a.b1, a.c1)
     b, c = a.b0 + a.b1, a.c0 + a.c1
-    print(f"seeds 0-1 pooled: {b} only at 150 epochs, {c} only at 110 (p = {mcnemar_exact_p(b, c):.3g})")
+    p = mcnemar_exact_p(b, c)
+    print(f"seeds 0-1 pooled: {b} only at 150 epochs, {c} only at 110 (p = {p:.3g})")
     print(f"seed 2 assumed to disagree on {d2} clips; smallest passing margin: {margin}")
     go_on = margin is not None and margin <= LARGEST_MARGIN_SEEN
     print("decision:", "go on: train seed 2" if go_on else "stop: no gain, seed 2 not trained")
