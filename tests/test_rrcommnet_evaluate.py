@@ -470,6 +470,21 @@ def test_cli_compare_counts_the_clips_each_report_got_right(two_models_scored, t
     assert main(["compare", str(a), str(fewer)]) == 2
     assert f"{fewer}: scored {o['clips'] - 1} clips" in capsys.readouterr().err
 
+    # A report of one water (a dataset of it alone) pairs with one of more waters on that water.
+    clips = report["clips"]
+    two_waters = tmp_path / "two_waters.json"
+    two_waters.write_text(
+        json.dumps(report | {"clips": [clips[0] | {"condition": "elsewhere"}] + clips[1:]})
+    )
+    only = tmp_path / "one_water.json"
+    only.write_text(json.dumps(report | {"clips": clips[1:]}))
+    assert main(["compare", str(only), str(two_waters)]) == 2
+    assert f"{two_waters}: scored {len(clips)} clips" in capsys.readouterr().err
+    args = ["compare", str(only), str(two_waters), "--conditions", water]
+    assert main([*args, "--out", str(tmp_path / "o")]) == 0
+    same = json.loads((tmp_path / "o" / "compare.json").read_text())["overall"]
+    assert same["clips"] == len(clips) - 1 and same["only_a"] == same["only_b"] == 0
+
     # Several pairs pool their disagreeing clips: (A, B) and (B, A) cancel to an even split.
     assert o["only_a"] != o["only_b"]  # so that the pooled split below differs from A-B's
     pairs = [str(a), str(b), str(b), str(a)]

@@ -344,8 +344,9 @@ def register(subparsers) -> None:
         "--conditions",
         type=comma_list,
         metavar="IDS",
-        help="comma-separated condition ids: compare only the clips in these waters "
-        "(default: all the reports' clips)",
+        help="comma-separated condition ids: compare only the clips in these waters, which "
+        "must then be in every report, whatever else they hold (default: all the reports' "
+        "clips, the same in each)",
     )
     p.add_argument(
         "--out",

@@ -15,7 +15,6 @@ import math
 from collections.abc import Sequence
 from pathlib import Path
 
-from aqua_sim.rrcommnet.data import select_conditions
 from aqua_sim.rrcommnet.evaluate import read_matching_reports, report_names, report_predictions
 
 
@@ -52,11 +51,8 @@ def compare_reports(
     """Clip-by-clip comparison of report A with report B (``metrics.json`` files or their
     folders), on all their clips or on those rendered in ``conditions`` (water ids)."""
     paths = [path_a, path_b]
-    reports = read_matching_reports(paths)
+    reports = read_matching_reports(paths, conditions=conditions)
     a, b = (report_predictions(r, source=p) for r, p in zip(reports, paths, strict=True))
-    if conditions is not None:  # both hold the same clips in the same order, so both filter alike
-        a = select_conditions(a, conditions, source=str(path_a))
-        b = select_conditions(b, conditions, source=str(path_b))
     classes = reports[0]["classes"]
     right = [
         (pa.predicted == pa.label_id, pb.predicted == pb.label_id)

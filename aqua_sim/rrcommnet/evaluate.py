@@ -411,10 +411,28 @@ def _same_or_each(values: list):
     return values[0] if all(v == values[0] for v in values) else values
 
 
-def read_matching_reports(paths: Sequence[str | Path]) -> list[dict]:
+def in_conditions(report: dict, conditions: Sequence[str], *, source: str | Path) -> dict:
+    """The report with only its clips rendered in ``conditions`` (water ids); an id none of its
+    clips has is refused, naming ``source``."""
+    kept = rdata.select_conditions(
+        report_predictions(report, source=source), conditions, source=str(source)
+    )
+    wanted = {p.rel_path for p in kept}
+    return report | {"clips": [c for c in report["clips"] if c["rel_path"] in wanted]}
+
+
+def read_matching_reports(
+    paths: Sequence[str | Path], *, conditions: Sequence[str] | None = None
+) -> list[dict]:
     """Saved reports of models scored on the same clips of the same classes and split (what
-    an ensemble or a paired comparison needs); the first mismatch is refused, naming its file."""
+    an ensemble or a paired comparison needs); the first mismatch is refused, naming its file.
+    With ``conditions`` (water ids) only the clips in those waters must match, so a report of
+    a few waters pairs with one of many."""
     reports = [read_report(p) for p in paths]
+    if conditions is not None:
+        reports = [
+            in_conditions(r, conditions, source=p) for r, p in zip(reports, paths, strict=True)
+        ]
     first, first_path = reports[0], paths[0]
     clips = [(c.get("rel_path"), c.get("label_id")) for c in first["clips"]]
     for report, path in zip(reports[1:], paths[1:], strict=True):
