@@ -44,8 +44,8 @@ test: setup
 	$(PY) -m pytest -q
 
 lint: setup
-	$(VENV)/bin/ruff check aqua_sim tests benchmarks generate.py
-	$(VENV)/bin/ruff format --check aqua_sim tests benchmarks generate.py
+	$(VENV)/bin/ruff check aqua_sim tests benchmarks docs generate.py
+	$(VENV)/bin/ruff format --check aqua_sim tests benchmarks docs generate.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache
