@@ -9,10 +9,11 @@ waters (the conditions in environments/, not sampled), the first five sampled te
 """
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
+
+from aqua_sim.rrcommnet import evaluate as reval
 
 
 def mean_camera_distance_m(data: Path, rel_path: str) -> float:
@@ -21,39 +22,39 @@ def mean_camera_distance_m(data: Path, rel_path: str) -> float:
     return float(np.linalg.norm(truth["camera_pos"] - truth["pos"], axis=1).mean())
 
 
-def row(report: Path, data: Path) -> str:
-    """The table figures of one report as a line of text."""
-    summary = json.loads((report / "metrics.json").read_text())
-    classes = summary["classes"]
-    clips = summary["clips"]
-    sampled = sorted({c["condition"] for c in clips if c["condition"].startswith("random_")})
-    first_sampled = set(sampled[:5])
+def row(report_dir: Path, data: Path) -> str:
+    """The table figures of one report as a line of text; the metrics are evaluate's own."""
+    report = reval.read_report(report_dir)
+    classes = report["classes"]
+    clips = reval.report_predictions(report, source=report_dir)
+    sampled = sorted({c.condition for c in clips if c.condition.startswith("random_")})
+    groups = {
+        "default": [c for c in clips if not c.condition.startswith("random_")],
+        "all": clips,
+        "first 5 sampled": [c for c in clips if c.condition in sampled[:5]],
+        "other sampled": [c for c in clips if c.condition in sampled[5:]],
+    }
+    overall = {name: reval.summarize(group, classes)["overall"] for name, group in groups.items()}
 
     def right(group):
-        return sum(c["predicted"] == c["label_id"] for c in group)
+        return sum(c.predicted == c.label_id for c in group)
 
-    def true_prob(group):
-        return float(np.mean([c["probabilities"][c["label_id"]] for c in group]))
+    def share(name):
+        n = overall[name]["clips"]
+        return f"{100 * overall[name]['accuracy']:.2f} % ({right(groups[name])} of {n})"
 
-    default = [c for c in clips if not c["condition"].startswith("random_")]
-    first = [c for c in clips if c["condition"] in first_sampled]
-    other = [c for c in clips if c["condition"] in set(sampled[5:])]
-    top3 = np.mean([c["label_id"] in np.argsort(c["probabilities"])[-3:] for c in clips])
+    confusion = report["confusion_matrix"]
     ascend, surfacing = classes.index("ASCEND"), classes.index("EMERGENCY_SURFACING")
-    swapped = sum(
-        (c["label_id"], c["predicted"]) in ((ascend, surfacing), (surfacing, ascend)) for c in clips
-    )
-    by_distance = sorted(clips, key=lambda c: mean_camera_distance_m(data, c["rel_path"]))
+    swapped = confusion[ascend][surfacing] + confusion[surfacing][ascend]
+    by_distance = sorted(clips, key=lambda c: mean_camera_distance_m(data, c.rel_path))
     third = len(by_distance) // 3
     thirds = [right(by_distance[i * third : (i + 1) * third]) for i in range(3)]
-
-    def share(group):
-        return f"{100 * right(group) / len(group):.2f} % ({right(group)} of {len(group)})"
-
     return (
-        f"{report.name}: default {share(default)} | all {share(clips)} | rec. prob. "
-        f"{true_prob(default):.3f} / {true_prob(clips):.3f} | top-3 {100 * top3:.1f} % | "
-        f"first 5 sampled {share(first)} | other sampled {share(other)} | "
+        f"{report_dir.name}: "
+        + " | ".join(f"{name} {share(name)}" for name in groups)
+        + f" | rec. prob. {overall['default']['recognition_probability']:.3f} / "
+        f"{overall['all']['recognition_probability']:.3f} | "
+        f"top-3 {100 * overall['all']['top3_accuracy']:.1f} % | "
         f"ASCEND <-> EMERGENCY_SURFACING {swapped} | near / middle / far thirds "
         f"{' / '.join(map(str, thirds))}"
     )
