@@ -34,6 +34,7 @@ def row(report_dir: Path, data: Path) -> str:
         "first 5 sampled": [c for c in clips if c.condition in sampled[:5]],
         "other sampled": [c for c in clips if c.condition in sampled[5:]],
     }
+    groups = {name: group for name, group in groups.items() if group}  # e.g. no sampled waters
     overall = {name: reval.summarize(group, classes)["overall"] for name, group in groups.items()}
 
     def right(group):

@@ -1,0 +1,70 @@
+"""Accuracy of one evaluate report split by clip instance, with Wilson 95 % intervals.
+
+    .venv/bin/python docs/results/by_instance.py runs/NAME/eval_test5/NAME --new-from 2
+
+For a dataset rendered with `generate.py --instances K` (clip names end in `__NN.mp4`, NN the
+instance): prints the clips right per instance, for the instances from --new-from on (those no
+model had been scored on before), and for all, each per water too. No model is run.
+"""
+
+import argparse
+import math
+import re
+from collections import defaultdict
+from pathlib import Path
+
+from aqua_sim.rrcommnet import evaluate as reval
+
+INSTANCE = re.compile(r"__(\d+)\.mp4$")
+Z_95 = 1.959964  # two-sided 95 % normal quantile
+
+
+def wilson_interval(right: int, clips: int) -> tuple[float, float]:
+    """Wilson score interval of a proportion right / clips, at 95 %."""
+    share = right / clips
+    centre = share + Z_95**2 / (2 * clips)
+    half = Z_95 * math.sqrt(share * (1 - share) / clips + Z_95**2 / (4 * clips**2))
+    scale = 1 + Z_95**2 / clips
+    return (centre - half) / scale, (centre + half) / scale
+
+
+def describe(name: str, clips) -> str:
+    """'name: right of n (pct, interval lo-hi %)'."""
+    right = sum(c.predicted == c.label_id for c in clips)
+    low, high = wilson_interval(right, len(clips))
+    return (
+        f"{name}: {right} of {len(clips)} ({100 * right / len(clips):.2f} %, "
+        f"95 % interval {100 * low:.1f}-{100 * high:.1f} %)"
+    )
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("report", type=Path, help="report folder with metrics.json")
+    parser.add_argument(
+        "--new-from", type=int, default=2, help="first instance no model was scored on before"
+    )
+    args = parser.parse_args()
+    report = reval.read_report(args.report)
+    clips = reval.report_predictions(report, source=args.report)
+    by_instance = defaultdict(list)
+    for clip in clips:
+        match = INSTANCE.search(clip.rel_path)
+        if match is None:
+            raise SystemExit(f"{args.report}: clip {clip.rel_path} has no __NN instance suffix")
+        by_instance[int(match.group(1))].append(clip)
+    new = [c for i, group in by_instance.items() if i >= args.new_from for c in group]
+    groups = {f"instance {i}": by_instance[i] for i in sorted(by_instance)}
+    groups[f"instances {args.new_from}+"] = new
+    groups["all"] = clips
+    for name, group in groups.items():
+        if group:
+            print(describe(name, group))
+    for name in (f"instances {args.new_from}+", "all"):
+        for water in sorted({c.condition for c in groups[name]}):
+            in_water = [c for c in groups[name] if c.condition == water]
+            print("  " + describe(f"{name}, {water}", in_water))
+
+
+if __name__ == "__main__":
+    main()
