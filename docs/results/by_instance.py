@@ -1,10 +1,13 @@
 """Accuracy of one evaluate report split by clip instance, with Wilson 95 % intervals.
 
     .venv/bin/python docs/results/by_instance.py runs/NAME/eval_test5/NAME --new-from 2
+    .venv/bin/python docs/results/by_instance.py REPORT_A --new-from 2 --against REPORT_B
 
 For a dataset rendered with `generate.py --instances K` (clip names end in `__NN.mp4`, NN the
 instance): prints the clips right per instance, for the instances from --new-from on (those no
-model had been scored on before), and for all, each per water too. No model is run.
+model had been scored on before), and for all, each per water too. With --against, also the
+clips of those new instances only one of the two reports got right, and the exact McNemar p.
+No model is run.
 """
 
 import argparse
@@ -14,6 +17,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from aqua_sim.rrcommnet import evaluate as reval
+from aqua_sim.rrcommnet.compare import mcnemar_exact_p
 
 INSTANCE = re.compile(r"__(\d+)\.mp4$")
 Z_95 = 1.959964  # two-sided 95 % normal quantile
@@ -38,21 +42,51 @@ def describe(name: str, clips) -> str:
     )
 
 
+def read_clips(folder: Path):
+    """The per-clip predictions of the evaluate report in `folder`."""
+    return reval.report_predictions(reval.read_report(folder), source=folder)
+
+
+def instance_of(clip, source: Path) -> int:
+    """The NN of a clip named `...__NN.mp4`."""
+    match = INSTANCE.search(clip.rel_path)
+    if match is None:
+        raise SystemExit(f"{source}: clip {clip.rel_path} has no __NN instance suffix")
+    return int(match.group(1))
+
+
+def print_against(clips, other_folder: Path, new_from: int, source: Path) -> None:
+    """Clips of instances >= new_from that only one report got right, and McNemar's p."""
+    other = {c.rel_path: c for c in read_clips(other_folder)}
+    new = [c for c in clips if instance_of(c, source) >= new_from]
+    missing = [c.rel_path for c in new if c.rel_path not in other]
+    if missing:
+        raise SystemExit(
+            f"{other_folder}: no prediction for {missing[0]} (and {len(missing) - 1} more)"
+        )
+    only_a = sum(c.predicted == c.label_id != other[c.rel_path].predicted for c in new)
+    only_b = sum(other[c.rel_path].predicted == c.label_id != c.predicted for c in new)
+    p_value = mcnemar_exact_p(only_a, only_b)
+    print(
+        f"instances {new_from}+, {len(new)} clips: only {source} right {only_a}, "
+        f"only {other_folder} right {only_b}, exact McNemar p = {p_value:.3g}"
+    )
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("report", type=Path, help="report folder with metrics.json")
     parser.add_argument(
         "--new-from", type=int, default=2, help="first instance no model was scored on before"
     )
+    parser.add_argument(
+        "--against", type=Path, help="a second report on the same clips: McNemar on the new ones"
+    )
     args = parser.parse_args()
-    report = reval.read_report(args.report)
-    clips = reval.report_predictions(report, source=args.report)
+    clips = read_clips(args.report)
     by_instance = defaultdict(list)
     for clip in clips:
-        match = INSTANCE.search(clip.rel_path)
-        if match is None:
-            raise SystemExit(f"{args.report}: clip {clip.rel_path} has no __NN instance suffix")
-        by_instance[int(match.group(1))].append(clip)
+        by_instance[instance_of(clip, args.report)].append(clip)
     new = [c for i, group in by_instance.items() if i >= args.new_from for c in group]
     groups = {f"instance {i}": by_instance[i] for i in sorted(by_instance)}
     groups[f"instances {args.new_from}+"] = new
@@ -64,6 +98,8 @@ def main():
         for water in sorted({c.condition for c in groups[name]}):
             in_water = [c for c in groups[name] if c.condition == water]
             print("  " + describe(f"{name}, {water}", in_water))
+    if args.against is not None:
+        print_against(clips, args.against, args.new_from, args.report)
 
 
 if __name__ == "__main__":
