@@ -42,11 +42,6 @@ def describe(name: str, clips) -> str:
     )
 
 
-def read_clips(folder: Path):
-    """The per-clip predictions of the evaluate report in `folder`."""
-    return reval.report_predictions(reval.read_report(folder), source=folder)
-
-
 def instance_of(clip, source: Path) -> int:
     """The NN of a clip named `...__NN.mp4`."""
     match = INSTANCE.search(clip.rel_path)
@@ -55,21 +50,26 @@ def instance_of(clip, source: Path) -> int:
     return int(match.group(1))
 
 
-def print_against(clips, other_folder: Path, new_from: int, source: Path) -> None:
-    """Clips of instances >= new_from that only one report got right, and McNemar's p."""
-    other = {c.rel_path: c for c in read_clips(other_folder)}
-    new = [c for c in clips if instance_of(c, source) >= new_from]
-    missing = [c.rel_path for c in new if c.rel_path not in other]
-    if missing:
-        raise SystemExit(
-            f"{other_folder}: no prediction for {missing[0]} (and {len(missing) - 1} more)"
-        )
-    only_a = sum(c.predicted == c.label_id != other[c.rel_path].predicted for c in new)
-    only_b = sum(other[c.rel_path].predicted == c.label_id != c.predicted for c in new)
+def print_against(report: Path, other: Path, new_from: int) -> None:
+    """Clips of instances >= new_from that only one report got right, and McNemar's p. The
+    reports must hold the same clips, classes and split (``read_matching_reports``)."""
+    paths = [report, other]
+    try:
+        reports = reval.read_matching_reports(paths)
+    except ValueError as exc:
+        raise SystemExit(str(exc)) from exc
+    ours, theirs = (
+        reval.report_predictions(r, source=p) for r, p in zip(reports, paths, strict=True)
+    )
+    pairs = [
+        (a, b) for a, b in zip(ours, theirs, strict=True) if instance_of(a, report) >= new_from
+    ]
+    only_a = sum(a.predicted == a.label_id != b.predicted for a, b in pairs)
+    only_b = sum(b.predicted == b.label_id != a.predicted for a, b in pairs)
     p_value = mcnemar_exact_p(only_a, only_b)
     print(
-        f"instances {new_from}+, {len(new)} clips: only {source} right {only_a}, "
-        f"only {other_folder} right {only_b}, exact McNemar p = {p_value:.3g}"
+        f"instances {new_from}+, {len(pairs)} clips: only {report} right {only_a}, "
+        f"only {other} right {only_b}, exact McNemar p = {p_value:.3g}"
     )
 
 
@@ -83,7 +83,7 @@ def main():
         "--against", type=Path, help="a second report on the same clips: McNemar on the new ones"
     )
     args = parser.parse_args()
-    clips = read_clips(args.report)
+    clips = reval.report_predictions(reval.read_report(args.report), source=args.report)
     by_instance = defaultdict(list)
     for clip in clips:
         by_instance[instance_of(clip, args.report)].append(clip)
@@ -99,7 +99,7 @@ def main():
             in_water = [c for c in groups[name] if c.condition == water]
             print("  " + describe(f"{name}, {water}", in_water))
     if args.against is not None:
-        print_against(clips, args.against, args.new_from, args.report)
+        print_against(args.report, args.against, args.new_from)
 
 
 if __name__ == "__main__":
