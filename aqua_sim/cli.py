@@ -6,6 +6,7 @@ Handlers import their heavy dependencies (MuJoCo, torch) lazily so that ``--help
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from aqua_sim import __version__, dataset_cli, sim_cli
@@ -31,10 +32,31 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.handler(args) or 0)
+        code = int(args.handler(args) or 0)
+        sys.stdout.flush()  # a closed pipe must surface here, not at interpreter exit
+        return code
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader went away (``aqua-sim list | head -1``): stop quietly, as a Unix tool does.
+        # Output files are written atomically, so a stop at a print loses no finished one.
+        _silence_stdout()
+        return _EXIT_BROKEN_PIPE
+
+
+# 128 + SIGPIPE, the status a shell reports for a command killed by a closed pipe.
+_EXIT_BROKEN_PIPE = 141
+
+
+def _silence_stdout() -> None:
+    """Point stdout at /dev/null so that Python's final flush does not raise again."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):  # stdout already closed or not a real file
+        pass
 
 
 if __name__ == "__main__":

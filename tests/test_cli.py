@@ -1,5 +1,6 @@
 """The command line: generate.py routes to the subcommands, and bad input gets a clear refusal."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -146,3 +147,22 @@ def test_simulate_save_writes_the_trajectory_whole(capsys, tmp_path):
     with np.load(tmp_path / "yes.npz") as saved:
         assert saved["qpos"].ndim == 2 and saved["qpos"].shape[1] == 7 + 6
         assert len(saved["qpos"]) == len(saved[sorted(k for k in saved if k != "qpos")[0]])
+
+
+def test_a_closed_stdout_ends_quietly():
+    """``aqua-sim list | head -1``: the reader goes away; no traceback, the SIGPIPE status."""
+    read_end, write_end = os.pipe()
+    os.close(read_end)  # every write to the pipe now fails with EPIPE
+    try:
+        result = subprocess.run(
+            [sys.executable, "-m", "aqua_sim.cli", "list"],
+            cwd=REPO,
+            stdout=write_end,
+            stderr=subprocess.PIPE,
+            text=True,
+            timeout=60,
+        )
+    finally:
+        os.close(write_end)
+    assert result.stderr == ""
+    assert result.returncode == 141
