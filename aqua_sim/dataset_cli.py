@@ -17,7 +17,7 @@ The dataset is resumable: rerun the same command after an interruption (Ctrl-C, 
 kill) and it skips the finished clips and makes the rest; the result is byte for byte the
 dataset of an uninterrupted run. An OUT made with different settings is refused unless
 --overwrite. Exit code 0 when every clip was made, 1 when some failed (they are listed), 2 for
-bad arguments, 130 when interrupted.
+bad arguments, 130 when interrupted, 141 when the reader of its output went away (`| head`).
 
 other commands: aqua-sim list | preview MESSAGE | validate OUT | export-frames OUT DEST
 """
