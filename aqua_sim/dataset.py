@@ -37,12 +37,14 @@ from aqua_sim.dataset_plan import (  # noqa: F401 - re-exported: the dataset's p
     DatasetError,
     check_int,
     check_layers,
+    check_robot_colour,
     check_size,
     clip_generators,
     clip_id,
     clip_seed,
     dataset_description,
     derive_seed,
+    drawn_robot_colour,
     plan_jobs,
     resolve_inputs,
     resolved_config,
@@ -241,12 +243,14 @@ def generate_dataset(
     layers: Sequence[str] = (),
     overwrite: bool = False,
     max_duration_s: float | None = None,
+    robot_colour: str = "condition",
     progress: bool = True,
 ) -> GenerationReport:
     """Render the dataset into ``out_dir``, resuming whatever an earlier run of it finished.
 
     ``gestures`` and ``conditions`` are ids (file stems; None: all). ``max_duration_s`` cuts
     every clip to its first seconds: the gesture is truncated, not sped up (for quick tests).
+    ``robot_colour`` is ``"condition"`` (each condition's own) or ``"per-clip"`` (drawn per clip).
     Raises :class:`DatasetError` for bad arguments or a refused ``out_dir``; clip failures do not
     raise, they are in the report. Workers are started with ``spawn``, which re-imports the
     calling script: call this under ``if __name__ == "__main__":`` in a script.
@@ -261,6 +265,7 @@ def generate_dataset(
     instances = check_int("instances", instances, 1, MAX_INSTANCES)
     random_conditions = check_int("random_conditions", random_conditions, 0, MAX_RANDOM_CONDITIONS)
     seed = check_int("seed", seed, 0, 2**63 - 1)
+    robot_colour = check_robot_colour(robot_colour)
     workers = default_workers() if workers is None else check_int("workers", workers, 1, 512)
     if max_duration_s is not None and not (math.isfinite(max_duration_s) and max_duration_s > 0):
         raise DatasetError(f"max_duration_s={max_duration_s} must be a positive number of seconds")
@@ -271,7 +276,12 @@ def generate_dataset(
     # 2. Plan every clip.
     all_gestures, selected, chosen = resolve_inputs(gestures, conditions, random_conditions, seed)
     jobs = plan_jobs(
-        selected, chosen, instances=instances, seed=seed, num_classes=len(all_gestures)
+        selected,
+        chosen,
+        instances=instances,
+        seed=seed,
+        num_classes=len(all_gestures),
+        robot_colour=robot_colour,
     )
     config = resolved_config(
         selected,
@@ -283,6 +293,7 @@ def generate_dataset(
         fps=fps,
         layers=layers,
         max_duration_s=max_duration_s,
+        robot_colour=robot_colour,
     )
     description = dataset_description(all_gestures, jobs, chosen, config)
     try:

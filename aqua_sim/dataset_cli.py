@@ -70,6 +70,15 @@ def _int_in(lo: int, hi: int):
     return parse
 
 
+def _robot_colour(text: str) -> str:
+    from aqua_sim.dataset_plan import DatasetError, check_robot_colour
+
+    try:
+        return check_robot_colour(text)
+    except DatasetError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _layers(text: str) -> list[str]:
     from aqua_sim.dataset_plan import LAYERS
 
@@ -87,6 +96,18 @@ def _cores() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # not Linux
         return max(1, os.cpu_count() or 1)
+
+
+def _add_robot_colour(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--robot-colour",
+        type=_robot_colour,
+        default="condition",
+        metavar="{condition,per-clip}",
+        help="condition: each condition's own robot colour (default); per-clip: draw every "
+        "clip's colour from the robot colours, test clips included (each clip's record "
+        "names it)",
+    )
 
 
 def add_generate_arguments(p: argparse.ArgumentParser) -> None:
@@ -151,6 +172,7 @@ def add_generate_arguments(p: argparse.ArgumentParser) -> None:
         help="extra per-clip layers in layers/<clip>.npz: depth (16-bit PNG, mm), "
         "mask (robot segmentation, packed bits)",
     )
+    _add_robot_colour(p)
     p.add_argument(
         "--overwrite",
         action="store_true",
@@ -192,6 +214,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--size", type=_size, default=(320, 256), metavar="WxH", help="frame size (default 320x256)"
     )
     p.add_argument("--fps", type=_fps, default=30.0, help="frames per second (default 30)")
+    _add_robot_colour(p)
     p.set_defaults(handler=run_preview)
 
     p = sub.add_parser(
@@ -246,6 +269,7 @@ def run_generate(args: argparse.Namespace) -> int:
             fps=args.fps,
             layers=args.layers or (),
             overwrite=args.overwrite,
+            robot_colour=args.robot_colour,
         )
     except (DatasetError, ConfigError) as exc:
         return _error("generate", str(exc))
@@ -321,6 +345,7 @@ def run_preview(args: argparse.Namespace) -> int:
             instance=args.instance,
             size=args.size,
             fps=args.fps,
+            robot_colour=args.robot_colour,
         )
     except (DatasetError, ConfigError) as exc:
         return _error("preview", str(exc))

@@ -28,6 +28,9 @@ DEFAULT_FPS = 30.0
 MAX_SIDE_PX = 4096
 MAX_INSTANCES = 1000
 MAX_RANDOM_CONDITIONS = 1000
+#: Where a clip's robot colour comes from: its condition's ``robot.colour`` (one per water), or
+#: drawn per clip from the robot colours (so every water shows many colours).
+ROBOT_COLOUR_MODES = ("condition", "per-clip")
 
 
 def clip_id(label: str, condition_id: str, instance: int) -> str:
@@ -54,6 +57,16 @@ def scene_seed(master_seed: int, condition_id: str) -> int:
     return derive_seed(master_seed, "scene", condition_id)
 
 
+def drawn_robot_colour(master_seed: int, gesture_id: str, condition_id: str, instance: int) -> str:
+    """A robot colour name for one clip, from a seed of its own (the clip's seed, and so its
+    motion and rendering noise, is the same as without it)."""
+    from aqua_sim.conditions import ROBOT_COLOURS
+
+    names = tuple(ROBOT_COLOURS)
+    seed = derive_seed(master_seed, "robot-colour", gesture_id, condition_id, str(instance))
+    return names[int(np.random.default_rng(seed).integers(len(names)))]
+
+
 def clip_generators(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
     """The clip's two independent streams: simulation (gesture variation) and rendering."""
     sim, render = np.random.SeedSequence(seed).spawn(2)
@@ -77,6 +90,7 @@ class ClipJob:
     class_dir: str  # NN_CLASS
     seed: int
     scene_seed: int
+    robot_colour: str | None = None  # drawn for this clip; None: the condition's
 
     @property
     def file_name(self) -> str:
@@ -85,9 +99,16 @@ class ClipJob:
 
 
 def plan_jobs(
-    gestures: Sequence, conditions: Sequence, *, instances: int, seed: int, num_classes: int
+    gestures: Sequence,
+    conditions: Sequence,
+    *,
+    instances: int,
+    seed: int,
+    num_classes: int,
+    robot_colour: str = "condition",
 ) -> list[ClipJob]:
     """Every (message, condition, instance) in class, condition, instance order."""
+    robot_colour = check_robot_colour(robot_colour)
     jobs = []
     for gesture in gestures:
         folder = files.class_folder(gesture.index, gesture.label, num_classes)
@@ -110,6 +131,11 @@ def plan_jobs(
                         class_dir=folder,
                         seed=clip_seed(seed, gesture.id, condition.id, k),
                         scene_seed=scene_seed(seed, condition.id),
+                        robot_colour=(
+                            drawn_robot_colour(seed, gesture.id, condition.id, k)
+                            if robot_colour == "per-clip"
+                            else None
+                        ),
                     )
                 )
     ids = [j.clip_id for j in jobs]
@@ -149,6 +175,14 @@ def check_layers(layers) -> tuple[str, ...]:
     if unknown:
         raise DatasetError(f"unknown layer(s) {', '.join(unknown)}; valid: {', '.join(LAYERS)}")
     return tuple(name for name in LAYERS if name in layers)
+
+
+def check_robot_colour(mode: str) -> str:
+    if mode not in ROBOT_COLOUR_MODES:
+        raise DatasetError(
+            f"robot colour {mode!r}: valid choices are {', '.join(ROBOT_COLOUR_MODES)}"
+        )
+    return mode
 
 
 def check_int(name: str, value, minimum: int, maximum: int) -> int:
@@ -205,10 +239,20 @@ def _package_version(name: str) -> str:
 
 
 def resolved_config(
-    gestures, conditions, *, seed, instances, random_conditions, size, fps, layers, max_duration_s
+    gestures,
+    conditions,
+    *,
+    seed,
+    instances,
+    random_conditions,
+    size,
+    fps,
+    layers,
+    max_duration_s,
+    robot_colour="condition",
 ) -> dict:
     """Everything that decides the dataset's bytes; a resumed run must match it exactly."""
-    return {
+    config = {
         "format_version": FORMAT_VERSION,
         "generator": {
             "aqua_sim": __version__,
@@ -233,6 +277,10 @@ def resolved_config(
             "crf": video.CRF,
         },
     }
+    # Only when not the default, so datasets made before the setting existed still resume.
+    if robot_colour != "condition":
+        config["robot_colour"] = robot_colour
+    return config
 
 
 def dataset_description(all_gestures, jobs: list[ClipJob], conditions, config: dict) -> dict:

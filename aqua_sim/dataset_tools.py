@@ -332,6 +332,7 @@ def preview_clip(
     instance: int = 0,
     size=(320, 256),
     fps: float = 30.0,
+    robot_colour: str = "condition",
 ) -> dict[str, Path]:
     """Render one clip exactly as ``generate`` would (same seeds) and its contact sheet."""
     from aqua_sim.dataset_plan import check_int, check_size, plan_jobs, resolve_inputs
@@ -344,7 +345,12 @@ def preview_clip(
         [message], [condition] if condition else None, 0, seed
     )
     job = plan_jobs(
-        gestures, conditions[:1], instances=instance + 1, seed=seed, num_classes=len(all_gestures)
+        gestures,
+        conditions[:1],
+        instances=instance + 1,
+        seed=seed,
+        num_classes=len(all_gestures),
+        robot_colour=robot_colour,
     )[instance]
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

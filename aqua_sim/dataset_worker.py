@@ -74,11 +74,16 @@ def render_clip(
     max_duration_s: float | None = None,
 ) -> ClipOutput:
     """Simulate, render and write one clip; its files appear only once each is complete."""
+    from aqua_sim.conditions import ROBOT_COLOURS
     from aqua_sim.simulate import simulate_gesture
 
     timings = dict.fromkeys(STAGES, 0.0)
-    # 1. Randomness: two streams from the clip's seed alone.
+    # 1. Randomness: two streams from the clip's seed alone. The shell's colour is set for every
+    # clip, since a renderer serves all the clips of its condition.
     sim_rng, render_rng = clip_generators(job.seed)
+    renderer.set_robot_colour(
+        ROBOT_COLOURS[job.robot_colour] if job.robot_colour else condition.robot.rgb
+    )
 
     # 2. Simulate the gesture in this condition's water.
     t0 = time.perf_counter()
@@ -200,6 +205,8 @@ def clip_record(
     }
     if settings.layers:
         record["layers"] = f"../layers/{job.clip_id}.npz"
+    if job.robot_colour is not None:
+        record["robot_colour"] = job.robot_colour
     return record
 
 

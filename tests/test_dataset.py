@@ -5,6 +5,7 @@ small size with the real simulator and renderer: the files round-trip, a run kil
 and resumed is byte for byte an uninterrupted one, the worker count changes nothing.
 """
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -95,6 +96,24 @@ def test_plan_ids_folders_labels_and_order_independence():
     assert all(by_id[j.clip_id] == j for j in alone)
     # The scene seed is per condition.
     assert len({j.scene_seed for j in jobs}) == 2
+
+
+def test_plan_draws_a_robot_colour_per_clip_only_when_asked():
+    from aqua_sim.conditions import ROBOT_COLOURS
+
+    kwargs = dict(instances=40, seed=7, num_classes=15)
+    plain = dataset.plan_jobs(GESTURES, CONDITIONS, **kwargs)
+    drawn = dataset.plan_jobs(GESTURES, CONDITIONS, robot_colour="per-clip", **kwargs)
+    assert all(j.robot_colour is None for j in plain)
+    assert all(j.robot_colour in ROBOT_COLOURS for j in drawn)
+    assert len({j.robot_colour for j in drawn}) == len(ROBOT_COLOURS)  # 160 draws of 8
+    # The colour has a seed of its own: every other field, the clip's seed included, is kept.
+    assert [dataclasses.replace(j, robot_colour=None) for j in drawn] == plain
+    again = dataset.plan_jobs(GESTURES[::-1], CONDITIONS, robot_colour="per-clip", **kwargs)
+    by_id = {j.clip_id: j.robot_colour for j in drawn}
+    assert all(by_id[j.clip_id] == j.robot_colour for j in again)
+    with pytest.raises(dataset.DatasetError, match="valid choices are condition, per-clip"):
+        dataset.plan_jobs(GESTURES, CONDITIONS, robot_colour="yellow", **kwargs)
 
 
 def test_plan_refuses_an_unknown_split():
@@ -266,6 +285,7 @@ def test_pool_stops_early_when_asked():
         ({"layers": ["normals"]}, "valid: depth, mask"),
         ({"gestures": ["battery_lo"]}, "valid: .*battery_low"),
         ({"max_duration_s": -1.0}, "max_duration_s"),
+        ({"robot_colour": "blue"}, "valid choices are condition, per-clip"),
     ],
 )
 def test_bad_arguments_are_refused_before_anything_is_written(tmp_path, kwargs, message):
@@ -464,6 +484,42 @@ def test_an_out_made_with_another_config_is_refused(reference):
             reference, conditions=_tiny_conditions(), progress=False, **dict(TINY, seed=4)
         )
     assert _tree(reference) == before
+
+
+def test_robot_colour_per_clip_changes_the_pixels_only(tmp_path):
+    """Per clip, a drawn colour equal to the condition's gives the same bytes as without the
+    setting, another colour changes the video but not the motion or the camera."""
+    from aqua_sim.conditions import load_conditions
+
+    condition = load_conditions()[_tiny_conditions()[0]]
+
+    def same(seed, k):
+        return dataset.drawn_robot_colour(seed, "yes", condition.id, k) == condition.robot.colour
+
+    seed = next(s for s in range(1000) if same(s, 0) and not same(s, 1))
+    kwargs = dict(TINY, gestures=["yes"], conditions=[condition.id], instances=2, seed=seed)
+    kwargs.pop("layers")
+    plain, drawn = tmp_path / "plain", tmp_path / "drawn"
+    assert dataset.generate_dataset(plain, workers=1, progress=False, **kwargs).ok
+    assert dataset.generate_dataset(
+        drawn, workers=1, progress=False, robot_colour="per-clip", **kwargs
+    ).ok
+    a, b = _tree(plain), _tree(drawn)
+    for k in (0, 1):
+        name = f"YES__{condition.id}__{k:02d}"
+        assert a[f"ground_truth/{name}.npz"] == b[f"ground_truth/{name}.npz"]
+        videos = [p for p in a if p.endswith(f"/{name}.mp4")]
+        assert len(videos) == 1
+        assert (a[videos[0]] == b[videos[0]]) == (k == 0)
+    records = [json.loads(line) for line in b["train/metadata.jsonl"].decode().splitlines()]
+    assert [r["robot_colour"] for r in records] == [
+        dataset.drawn_robot_colour(seed, "yes", condition.id, k) for k in (0, 1)
+    ]
+    assert "robot_colour" not in a["train/metadata.jsonl"].decode()
+    assert json.loads(b["dataset.json"])["config"]["robot_colour"] == "per-clip"
+    assert "robot_colour" not in json.loads(a["dataset.json"])["config"]
+    with pytest.raises(dataset.DatasetError, match="different config.*robot_colour"):
+        dataset.generate_dataset(plain, progress=False, robot_colour="per-clip", **kwargs)
 
 
 def test_overwrite_starts_again(reference, tmp_path):

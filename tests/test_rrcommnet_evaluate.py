@@ -221,6 +221,11 @@ def test_summary_metrics_by_hand():
     ]
     s["waters"] = {"lake": "lake, Jerlov 9C"}
     assert rdata.water_summary({}, "lake") == ""  # a dataset that does not record its waters
+    lake = {"family": "lake", "visibility": {"jerlov_type": "9C"}, "robot": {"colour": "yellow"}}
+    info = {"config": {"conditions": {"lake": lake}}}
+    assert rdata.water_summary(info, "lake") == "lake, Jerlov 9C, yellow robot"
+    info["config"]["robot_colour"] = "per-clip"  # the condition's colour is not what was drawn
+    assert rdata.water_summary(info, "lake") == "lake, Jerlov 9C, robot colour per clip"
     assert reval.condition_table(s).splitlines()[2].endswith("| A (1 of 1) | lake, Jerlov 9C |")
 
 

@@ -111,8 +111,8 @@ def water_summary(info: dict, condition: str) -> str:
     """One line on the water a clip was rendered in, from ``dataset.json``'s conditions: family,
     Jerlov water type and turbidity, camera distance range (m) and robot colour, the knobs that
     most change how hard a water is to read. Empty when the dataset does not record them."""
-    conditions = (info.get("config") or {}).get("conditions") or {}
-    c = conditions.get(condition)
+    config = info.get("config") or {}
+    c = (config.get("conditions") or {}).get(condition)
     if not isinstance(c, dict):
         return ""
     parts = [str(c.get("family", ""))]
@@ -125,7 +125,9 @@ def water_summary(info: dict, condition: str) -> str:
     if isinstance(distance, list | tuple) and len(distance) == 2:
         parts.append(f"camera {float(distance[0]):.1f}-{float(distance[1]):.1f} m")
     colour = (c.get("robot") or {}).get("colour")
-    if colour:
+    if config.get("robot_colour") == "per-clip":
+        parts.append("robot colour per clip")
+    elif colour:
         parts.append(f"{colour} robot")
     return ", ".join(p for p in parts if p)
 
