@@ -109,6 +109,25 @@ def test_features_are_one_normalised_vector_per_time_step():
     torch.testing.assert_close(features.norm(dim=-1), torch.ones(1, config.feature_steps))
 
 
+def test_the_stem_trains_in_float32_under_cpu_bfloat16_autocast():
+    """oneDNN's bfloat16 weight gradient of the 3-channel 7x7x7 stem corrupts the heap for some
+    shapes (seen at 4 frames on an AVX-512 BF16 CPU: the process aborts or hangs), so under CPU
+    bfloat16 autocast the stem computes in float32 when a gradient may follow and in bfloat16
+    for inference; a training step at 4 frames completes."""
+    config = get_config("rrcommnet-tiny", num_classes=3, num_frames=4)
+    model = build_rrcommnet(config=config).train().to(memory_format=torch.channels_last_3d)
+    clips = torch.randn(3, 4, 3, 48, 48)
+    stem_input = clips.transpose(1, 2)
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        assert model.backbone.stem_conv(stem_input).dtype == torch.float32
+        with torch.no_grad():
+            assert model.backbone.stem_conv(stem_input).dtype == torch.bfloat16
+        loss = torch.nn.functional.cross_entropy(model(clips).float(), torch.tensor([0, 1, 2]))
+    loss.backward()
+    grad = model.backbone.conv1.weight.grad
+    assert grad is not None and grad.isfinite().all() and grad.abs().sum() > 0
+
+
 @pytest.mark.parametrize("keep, steps", [(0, 1), (1, 2), (2, 4), (4, 16)])
 def test_keeping_time_in_the_last_stages_leaves_more_feature_steps(keep, steps):
     """rrcommnet-cpu at 16 frames: each layer that keeps time doubles the BERT head's input."""

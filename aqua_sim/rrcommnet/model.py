@@ -231,6 +231,13 @@ class Bottleneck(nn.Module):
         return self.relu(out + shortcut)
 
 
+def _cpu_autocast_enabled() -> bool:
+    try:
+        return torch.is_autocast_enabled("cpu")
+    except TypeError:  # torch < 2.4 takes no device type
+        return torch.is_autocast_cpu_enabled()
+
+
 class ResNeXt3DBackbone(nn.Module):
     """3D ResNeXt trunk from ``[B, 3, T, H, W]`` to ``[B, d_model, T', H', W']``."""
 
@@ -272,8 +279,21 @@ class ResNeXt3DBackbone(nn.Module):
                 nn.init.ones_(m.weight)
                 nn.init.zeros_(m.bias)
 
+    def stem_conv(self, x: torch.Tensor) -> torch.Tensor:
+        """conv1, in float32 where a CPU bfloat16 autocast would also take its gradient.
+
+        oneDNN 3.12 (torch 2.13's) corrupts the heap in the bfloat16 weight gradient of this
+        3-channel 7x7x7 convolution for some shapes (seen at 4 frames on an AVX-512 BF16 AMD
+        EPYC): the process then aborts or hangs. So the stem runs in float32 whenever a
+        gradient may follow (BENCHMARKS.md, "The stem in float32", for its cost).
+        """
+        if x.device.type == "cpu" and torch.is_grad_enabled() and _cpu_autocast_enabled():
+            with torch.autocast("cpu", enabled=False):
+                return self.conv1(x.float())
+        return self.conv1(x)
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        x = self.maxpool(self.relu(self.bn1(self.conv1(x))))
+        x = self.maxpool(self.relu(self.bn1(self.stem_conv(x))))
         for stage in range(1, self.num_stages + 1):
             x = getattr(self, f"layer{stage}")(x)
         return x

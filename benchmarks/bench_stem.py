@@ -1,0 +1,75 @@
+"""Cost of training the stem convolution in float32 under CPU bfloat16 autocast.
+
+The trainer computes conv1 (3 channels in, 7x7x7) in float32 whenever a gradient may follow,
+because oneDNN's bfloat16 weight gradient of it corrupts the heap for some shapes
+(``ResNeXt3DBackbone.stem_conv``). This times one training step (forward, backward, AdamW) of a
+batch of ``--batch`` clips of ``rrcommnet-cpu`` in bfloat16 autocast + channels-last 3D, with
+the stem in float32 (what the trainer does) and in bfloat16 (the stem left to autocast, at
+frame counts where that does not crash), alternating the two in one process so that the
+machine's load falls on both alike. Prints medians over ``--repeats`` steps after two warm-up
+steps, and their ratio. Only meaningful on a CPU with native bfloat16 (AVX-512 BF16 or AMX).
+
+Run: ``.venv/bin/python benchmarks/bench_stem.py`` (about 2 minutes on 2 cores).
+Figures go to BENCHMARKS.md ("The stem in float32"), with the load average.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--frames", type=int, nargs="+", default=[16, 32])
+    parser.add_argument("--batch", type=int, default=8, help="training batch (default 8)")
+    parser.add_argument("--repeats", type=int, default=7, help="timed steps of each (default 7)")
+    args = parser.parse_args()
+
+    import torch
+    import torch.nn.functional as F
+
+    from aqua_sim.rrcommnet import runtime
+    from aqua_sim.rrcommnet.model import build_rrcommnet, get_config
+
+    runtime.tune_glibc_malloc()
+    runtime.set_threads(0)
+    native = runtime.cpu_has_native_bf16() and runtime.cpu_has_bf16_kernels()
+    print(f"load average {os.getloadavg()[0]:.2f}, native bfloat16: {native}")
+    print("| frames | stem float32 (s/step) | stem bfloat16 (s/step) | ratio |")
+    print("|---:|---:|---:|---:|")
+    for frames in args.frames:
+        torch.manual_seed(0)
+        config = get_config("rrcommnet-cpu", num_classes=15, num_frames=frames)
+        model = build_rrcommnet(config=config).train().to(memory_format=torch.channels_last_3d)
+        optimizer = torch.optim.AdamW(model.parameters(), lr=1e-4)
+        clips = torch.randn(args.batch, frames, 3, config.crop_px, config.crop_px)
+        labels = torch.arange(args.batch) % 15
+        backbone = model.backbone
+        float32_stem = backbone.stem_conv
+
+        def step(stem) -> float:
+            backbone.stem_conv = stem
+            t0 = time.perf_counter()
+            with torch.autocast("cpu", dtype=torch.bfloat16):
+                loss = F.cross_entropy(model(clips).float(), labels)
+            loss.backward()
+            optimizer.step()
+            optimizer.zero_grad(set_to_none=True)
+            return time.perf_counter() - t0
+
+        times = {"float32": [], "bfloat16": []}
+        for i in range(2 + args.repeats):
+            for name, stem in (("float32", float32_stem), ("bfloat16", lambda x: backbone.conv1(x))):
+                seconds = step(stem)
+                if i >= 2:
+                    times[name].append(seconds)
+        a, b = (statistics.median(times[k]) for k in ("float32", "bfloat16"))
+        print(f"| {frames} | {a:.3f} | {b:.3f} | {a / b:.2f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
