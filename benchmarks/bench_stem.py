@@ -21,6 +21,36 @@ import statistics
 import time
 
 
+def time_steps(frames: int, batch: int, repeats: int) -> dict[str, list[float]]:
+    """Seconds per training step with the stem in float32 and in bfloat16, alternated."""
+    import torch
+    import torch.nn.functional as F
+
+    from aqua_sim.rrcommnet.model import build_rrcommnet, get_config
+
+    torch.manual_seed(0)
+    config = get_config("rrcommnet-cpu", num_classes=15, num_frames=frames)
+    model = build_rrcommnet(config=config).train().to(memory_format=torch.channels_last_3d)
+    optimizer = torch.optim.AdamW(model.parameters(), lr=1e-4)
+    clips = torch.randn(batch, frames, 3, config.crop_px, config.crop_px)
+    labels = torch.arange(batch) % 15
+    backbone = model.backbone
+    stems = {"float32": backbone.stem_conv, "bfloat16": lambda x: backbone.conv1(x)}
+    times: dict[str, list[float]] = {name: [] for name in stems}
+    for i in range(2 + repeats):  # two warm-up rounds
+        for name, stem in stems.items():
+            backbone.stem_conv = stem
+            t0 = time.perf_counter()
+            with torch.autocast("cpu", dtype=torch.bfloat16):
+                loss = F.cross_entropy(model(clips).float(), labels)
+            loss.backward()
+            optimizer.step()
+            optimizer.zero_grad(set_to_none=True)
+            if i >= 2:
+                times[name].append(time.perf_counter() - t0)
+    return times
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--frames", type=int, nargs="+", default=[16, 32])
@@ -28,11 +58,7 @@ def main() -> int:
     parser.add_argument("--repeats", type=int, default=7, help="timed steps of each (default 7)")
     args = parser.parse_args()
 
-    import torch
-    import torch.nn.functional as F
-
     from aqua_sim.rrcommnet import runtime
-    from aqua_sim.rrcommnet.model import build_rrcommnet, get_config
 
     runtime.tune_glibc_malloc()
     runtime.set_threads(0)
@@ -41,31 +67,7 @@ def main() -> int:
     print("| frames | stem float32 (s/step) | stem bfloat16 (s/step) | ratio |")
     print("|---:|---:|---:|---:|")
     for frames in args.frames:
-        torch.manual_seed(0)
-        config = get_config("rrcommnet-cpu", num_classes=15, num_frames=frames)
-        model = build_rrcommnet(config=config).train().to(memory_format=torch.channels_last_3d)
-        optimizer = torch.optim.AdamW(model.parameters(), lr=1e-4)
-        clips = torch.randn(args.batch, frames, 3, config.crop_px, config.crop_px)
-        labels = torch.arange(args.batch) % 15
-        backbone = model.backbone
-        float32_stem = backbone.stem_conv
-
-        def step(stem) -> float:
-            backbone.stem_conv = stem
-            t0 = time.perf_counter()
-            with torch.autocast("cpu", dtype=torch.bfloat16):
-                loss = F.cross_entropy(model(clips).float(), labels)
-            loss.backward()
-            optimizer.step()
-            optimizer.zero_grad(set_to_none=True)
-            return time.perf_counter() - t0
-
-        times = {"float32": [], "bfloat16": []}
-        for i in range(2 + args.repeats):
-            for name, stem in (("float32", float32_stem), ("bfloat16", lambda x: backbone.conv1(x))):
-                seconds = step(stem)
-                if i >= 2:
-                    times[name].append(seconds)
+        times = time_steps(frames, args.batch, args.repeats)
         a, b = (statistics.median(times[k]) for k in ("float32", "bfloat16"))
         print(f"| {frames} | {a:.3f} | {b:.3f} | {a / b:.2f} |")
     return 0
