@@ -2,15 +2,17 @@
 
 The trainer computes conv1 (3 channels in, 7x7x7) in float32 whenever a gradient may follow,
 because oneDNN's bfloat16 weight gradient of it corrupts the heap for some shapes
-(``ResNeXt3DBackbone.stem_conv``). This times one training step (forward, backward, AdamW) of a
-batch of ``--batch`` clips of ``rrcommnet-cpu`` in bfloat16 autocast + channels-last 3D, with
-the stem in float32 (what the trainer does) and in bfloat16 (the stem left to autocast, at
-frame counts where that does not crash), alternating the two in one process so that the
-machine's load falls on both alike. Prints medians over ``--repeats`` steps after two warm-up
-steps, and their ratio. Only meaningful on a CPU with native bfloat16 (AVX-512 BF16 or AMX).
+(``ResNeXt3DBackbone.stem_conv``). This times one training step (forward, backward, AdamW) of
+a batch of ``--batch`` clips of ``--model`` (default ``rrcommnet-cpu``) in bfloat16 autocast +
+channels-last 3D, with the stem in float32 (what the trainer does) and in bfloat16 (the stem
+left to autocast, at frame counts where that does not crash), alternating the two in one
+process so that the machine's load falls on both alike. Prints medians over ``--repeats``
+steps after two warm-up steps, and their ratio. Only meaningful on a CPU with native bfloat16
+(AVX-512 BF16 or AMX).
 
-Run: ``.venv/bin/python benchmarks/bench_stem.py`` (about 2 minutes on 2 cores).
-Figures go to BENCHMARKS.md ("The stem in float32"), with the load average.
+Run: ``.venv/bin/python benchmarks/bench_stem.py`` (about 2 minutes on 2 cores; ``--model
+rrcommnet --frames 64 --repeats 3`` about 5). Figures go to BENCHMARKS.md ("The stem in
+float32"), with the load average.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import statistics
 import time
 
 
-def time_steps(frames: int, batch: int, repeats: int) -> dict[str, list[float]]:
+def time_steps(model_name: str, frames: int, batch: int, repeats: int) -> dict[str, list]:
     """Seconds per training step with the stem in float32 and in bfloat16, alternated."""
     import torch
     import torch.nn.functional as F
@@ -29,7 +31,7 @@ def time_steps(frames: int, batch: int, repeats: int) -> dict[str, list[float]]:
     from aqua_sim.rrcommnet.model import build_rrcommnet, get_config
 
     torch.manual_seed(0)
-    config = get_config("rrcommnet-cpu", num_classes=15, num_frames=frames)
+    config = get_config(model_name, num_classes=15, num_frames=frames)
     model = build_rrcommnet(config=config).train().to(memory_format=torch.channels_last_3d)
     optimizer = torch.optim.AdamW(model.parameters(), lr=1e-4)
     clips = torch.randn(batch, frames, 3, config.crop_px, config.crop_px)
@@ -53,6 +55,7 @@ def time_steps(frames: int, batch: int, repeats: int) -> dict[str, list[float]]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--model", default="rrcommnet-cpu", help="variant (default rrcommnet-cpu)")
     parser.add_argument("--frames", type=int, nargs="+", default=[16, 32])
     parser.add_argument("--batch", type=int, default=8, help="training batch (default 8)")
     parser.add_argument("--repeats", type=int, default=7, help="timed steps of each (default 7)")
@@ -64,12 +67,12 @@ def main() -> int:
     runtime.set_threads(0)
     native = runtime.cpu_has_native_bf16() and runtime.cpu_has_bf16_kernels()
     print(f"load average {os.getloadavg()[0]:.2f}, native bfloat16: {native}")
-    print("| frames | stem float32 (s/step) | stem bfloat16 (s/step) | ratio |")
-    print("|---:|---:|---:|---:|")
+    print("| model | frames | stem float32 (s/step) | stem bfloat16 (s/step) | ratio |")
+    print("|---|---:|---:|---:|---:|")
     for frames in args.frames:
-        times = time_steps(frames, args.batch, args.repeats)
+        times = time_steps(args.model, frames, args.batch, args.repeats)
         a, b = (statistics.median(times[k]) for k in ("float32", "bfloat16"))
-        print(f"| {frames} | {a:.3f} | {b:.3f} | {a / b:.2f} |")
+        print(f"| {args.model} | {frames} | {a:.3f} | {b:.3f} | {a / b:.2f} |")
     return 0
 
 
