@@ -54,9 +54,8 @@ def test_tiny_variant_overfits_three_generated_messages(dataset_root, tmp_path):
     torch.manual_seed(0)
     untrained = build_rrcommnet(config=get_config("rrcommnet-tiny", num_classes=len(classes)))
     assert _train_accuracy(untrained.eval(), dataset_root) < 1.0
-    # 90 epochs of 2 batches: 180 optimizer steps (the CPU defaults: channels-last, bf16
-    # autocast where the CPU has the kernels), with the full augmentation (random windows,
-    # multi-scale crops, flips).
+    # 90 epochs of 2 batches: 180 optimizer steps (the CPU defaults: channels-last, float32),
+    # with the full augmentation (random windows, multi-scale crops, flips).
     summary = train(_options(dataset_root, tmp_path / "run", epochs=90))
     assert summary["epochs_done"] == 90
     model, names = model_from_checkpoint(load_checkpoint(tmp_path / "run" / "last.pt"))
@@ -81,8 +80,8 @@ def test_stopped_and_resumed_run_equals_an_uninterrupted_one(dataset_root, tmp_p
     train(_options(dataset_root, resumed, stop_after=2))  # as if killed after epoch 2
     assert load_checkpoint(resumed / "last.pt")["epoch"] == 2
     # Resume with another number of workers, and decoded frames cached: the result must not
-    # depend on either.
-    train(_options(dataset_root, resumed, resume=True, workers=1))
+    # depend on either. No --epochs: a bare resume keeps the run's own 4.
+    train(_options(dataset_root, resumed, resume=True, workers=1, epochs=None))
     train(_options(dataset_root, straight, workers=0, cache_frames=True))
     a, b = load_checkpoint(resumed / "last.pt"), load_checkpoint(straight / "last.pt")
     assert a["epoch"] == b["epoch"] == 4
@@ -107,6 +106,13 @@ def test_checkpoint_contents(dataset_root, tmp_path):
     best = load_checkpoint(tmp_path / "r" / "best.pt")
     assert "optimizer" not in best and _tensors_equal(best["model"], ckpt["model"])
     assert not list((tmp_path / "r").glob(".*.tmp"))
+
+
+def test_bfloat16_autocast_trains_where_asked(dataset_root, tmp_path):
+    """--bf16 (off by default) trains in bfloat16 where the CPU has it natively, else float32."""
+    summary = train(_options(dataset_root, tmp_path / "bf16", epochs=1, bf16=True))
+    assert load_checkpoint(tmp_path / "bf16" / "last.pt")["options"]["bf16"] is True
+    assert 0 < summary["history"][0]["train_loss"] < float("inf")
 
 
 def test_float32_without_channels_last_trains_too(dataset_root, tmp_path):
@@ -143,9 +149,11 @@ def test_bad_runs_are_refused(dataset_root, tmp_path):
     train(_options(dataset_root, out, epochs=1))
     with pytest.raises(FileExistsError, match="pass --resume"):
         train(_options(dataset_root, out, epochs=2))
-    with pytest.raises(ValueError, match="lr=0.1 differs"):
+    with pytest.raises(ValueError, match=r"lr=0.1 \(--lr\) differs"):
         train(_options(dataset_root, out, epochs=2, lr=0.1, resume=True))
-    with pytest.raises(ValueError, match="color_jitter=0.4 differs"):
+    with pytest.raises(ValueError, match=r"bf16=True \(--bf16\) differs"):
+        train(_options(dataset_root, out, epochs=2, bf16=True, resume=True))
+    with pytest.raises(ValueError, match=r"color_jitter=0.4 \(--color-jitter\) differs"):
         train(_options(dataset_root, out, epochs=2, color_jitter=0.4, resume=True))
     # A checkpoint from before an option existed resumes when the option keeps its default.
     ckpt = load_checkpoint(out / "last.pt")
@@ -258,6 +266,37 @@ def test_a_run_starts_from_another_runs_weights_at_another_crop_size(dataset_roo
         train(_options(dataset_root, tmp_path / "z", init="nowhere.pt"))
 
 
+def test_a_diverging_run_stops_and_saves_no_broken_epoch(dataset_root, tmp_path, capsys):
+    """A learning rate far too high blows the weights up: the run stops with an error naming
+    the epoch and batch, and whatever checkpoint it left holds finite weights only; a
+    checkpoint with NaN weights is refused by name instead of scoring NaN."""
+    from aqua_sim.cli import main
+
+    out = tmp_path / "r"
+    code = main(
+        ["train", "--data", str(dataset_root), "--out", str(out), "--model", "rrcommnet-tiny",
+         "--epochs", "6", "--batch", "3", "--val", "none", "--workers", "0", "--fp32",
+         "--lr", "1e30", "--no-progress"]
+    )  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and "error: training diverged" in err and "lower --lr" in err
+    if (out / "last.pt").exists():
+        ckpt = load_checkpoint(out / "last.pt")
+        assert not rtrain.non_finite_tensors(ckpt["model"])
+        assert ckpt["epoch"] < 6
+    ckpt = load_checkpoint(_trained_once(dataset_root, tmp_path / "ok"))
+    ckpt["model"]["head.classifier.bias"] = torch.full_like(
+        ckpt["model"]["head.classifier.bias"], float("nan")
+    )
+    with pytest.raises(ValueError, match=r"bad\.pt: 1 weight tensors hold NaN"):
+        model_from_checkpoint(ckpt, "bad.pt")
+
+
+def _trained_once(dataset_root, out) -> Path:
+    train(_options(dataset_root, out, epochs=1, bf16=False))
+    return out / "last.pt"
+
+
 def test_cli_train_names_a_missing_dataset(tmp_path, capsys):
     from aqua_sim.cli import main
 
@@ -324,9 +363,10 @@ def test_cli_defaults_are_the_trainers():
 
     args = build_parser().parse_args(["train", "--data", "d", "--out", "o"])
     defaults = TrainOptions(data="d", out="o")
-    assert (args.model, args.epochs, args.batch, args.accum) == (
+    assert args.epochs is None and defaults.epochs is None  # 30, or a resumed run's own
+    assert (args.bf16, defaults.bf16) == (False, False)  # float32 on a CPU unless --bf16
+    assert (args.model, args.batch, args.accum) == (
         defaults.model,
-        defaults.epochs,
         defaults.batch_size,
         defaults.accum_steps,
     )

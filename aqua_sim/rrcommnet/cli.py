@@ -96,13 +96,20 @@ def _add_crops_argument(p: argparse.ArgumentParser) -> None:
 
 
 def _add_runtime_arguments(p: argparse.ArgumentParser) -> None:
-    """--fp32, --device and --threads, shared by train, evaluate and predict."""
-    p.add_argument(
+    """--bf16 / --fp32, --device and --threads, shared by train, evaluate and predict."""
+    precision = p.add_mutually_exclusive_group()
+    precision.add_argument(
+        "--bf16",
+        action="store_true",
+        help="CPU: bfloat16 autocast where the CPU has native bfloat16 (x86 AVX-512 BF16 or "
+        "AMX), 1.5-3x faster; off by default, because with torch 2.13's oneDNN it made training "
+        "diverge or crash on an AVX-512 BF16 EPYC (README); elsewhere float32 is used anyway. "
+        "CUDA always uses AMP",
+    )
+    precision.add_argument(
         "--fp32",
         action="store_true",
-        help="CPU: plain float32 instead of bfloat16 autocast, which is used only where the "
-        "CPU has native bfloat16 (x86 AVX-512 BF16 or AMX; elsewhere float32 is used anyway, "
-        "being faster on AVX-512 without BF16 and on AVX2; CUDA always uses AMP)",
+        help="CPU: float32 (the default; kept so that older commands run unchanged)",
     )
     p.add_argument("--device", default="auto", help="auto (CUDA when present), cpu, cuda, cuda:N")
     p.add_argument(
@@ -138,7 +145,11 @@ def register(subparsers) -> None:
         choices=MODEL_NAMES,
         help=f"variant (default {_DEFAULT_MODEL}, sized for a CPU)",
     )
-    p.add_argument("--epochs", type=int, default=30, help="epochs in total (default 30)")
+    p.add_argument(
+        "--epochs",
+        type=int,
+        help="epochs in total (default 30; with --resume, the run's own)",
+    )
     p.add_argument("--batch", type=int, default=8, help="clips per batch (default 8)")
     p.add_argument(
         "--accum",
@@ -398,7 +409,7 @@ def _train(args: argparse.Namespace) -> int:
         flip=not args.no_flip,
         crop_scales=args.crop_scales,
         color_jitter=args.color_jitter,
-        bf16=not args.fp32,
+        bf16=args.bf16,
         channels_last=not args.no_channels_last,
         device=args.device,
         workers=args.workers,
@@ -452,7 +463,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         conditions = sorted({r.condition for r in records})
         waters = {c: rdata.water_summary(dataset.info, c) for c in conditions}
         device = runtime.pick_device(args.device)
-        amp = runtime.autocast_dtype(device, cpu_bf16=not args.fp32)
+        amp = runtime.autocast_dtype(device, cpu_bf16=args.bf16)
         out = Path(args.out) if args.out else Path(args.checkpoint[0]).parent / f"eval_{args.split}"
         if args.ensemble and len(args.checkpoint) < 2:
             raise ValueError("--ensemble needs two or more --checkpoint")
@@ -477,7 +488,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         for path in args.checkpoint:  # every checkpoint is checked before any clip is read
             ckpt = load_checkpoint(path)
             check_classes(ckpt["class_names"], dataset, path)
-            model, classes = model_from_checkpoint(ckpt)
+            model, classes = model_from_checkpoint(ckpt, path)
             _check_phases(model.config, args.phases, path)
             models.append(runtime.prepare_model(model, device, channels_last=device.type == "cpu"))
             names.append(unique(Path(path).resolve().parent.name or "model"))
@@ -564,7 +575,7 @@ def _predict(args: argparse.Namespace) -> int:
         clip = Path(args.clip)
         if not clip.is_file():
             raise FileNotFoundError(f"clip not found: {clip}")
-        model, classes = model_from_checkpoint(load_checkpoint(args.checkpoint))
+        model, classes = model_from_checkpoint(load_checkpoint(args.checkpoint), args.checkpoint)
         _check_phases(model.config, args.phases, args.checkpoint)
         device = runtime.pick_device(args.device)
         model = runtime.prepare_model(model, device, channels_last=device.type == "cpu")
@@ -574,7 +585,7 @@ def _predict(args: argparse.Namespace) -> int:
             torch.from_numpy(frames),
             classes=classes,
             device=device,
-            amp_dtype=runtime.autocast_dtype(device, cpu_bf16=not args.fp32),
+            amp_dtype=runtime.autocast_dtype(device, cpu_bf16=args.bf16),
             phases=args.phases,
             crops=args.crops,
         )

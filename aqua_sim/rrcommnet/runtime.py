@@ -90,7 +90,12 @@ def pick_device(requested: str = "auto") -> torch.device:
     """``auto`` is CUDA when present, else the CPU; ``cpu`` / ``cuda`` / ``cuda:N`` as given."""
     if requested == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    device = torch.device(requested)
+    try:
+        device = torch.device(requested)
+    except RuntimeError:
+        device = None
+    if device is None or device.type not in ("cpu", "cuda"):
+        raise ValueError(f"--device {requested!r}: choose auto, cpu, cuda or cuda:N")
     if device.type == "cuda" and not torch.cuda.is_available():
         raise ValueError("--device cuda asked for, but torch sees no CUDA device")
     return device

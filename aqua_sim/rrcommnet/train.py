@@ -46,6 +46,7 @@ CHECKPOINT_FORMAT = "aqua-sim-rrcommnet/1"
 # AdamW peak learning rates. The paper's 1e-4 fine-tunes Kinetics weights; from random weights
 # the CPU variant learns several times faster at 1e-3 (RESULTS.md, "Learning rate").
 FINETUNE_LR = 1e-4
+DEFAULT_EPOCHS = 30
 SCRATCH_LR = 1e-3
 # Options that define the run: a resume must not change them (it would not continue the run).
 _RUN_DEFINING = (
@@ -73,7 +74,7 @@ class TrainOptions:
     data: str
     out: str
     model: str = DEFAULT_CPU_VARIANT
-    epochs: int = 30
+    epochs: int | None = None  # None: DEFAULT_EPOCHS, or with resume the run's own
     batch_size: int = 8
     accum_steps: int = 1  # optimizer step every accum_steps batches (effective batch grows)
     lr: float | None = None  # AdamW peak; None: FINETUNE_LR with --pretrained, else SCRATCH_LR
@@ -85,7 +86,9 @@ class TrainOptions:
     flip: bool = True
     crop_scales: tuple[float, ...] = rdata.CROP_SCALES  # of the short side, drawn per clip
     color_jitter: float = 0.0  # per-clip tint strength (rdata.color_jitter); 0: the paper's recipe
-    bf16: bool = True  # CPU: bfloat16 autocast where the CPU has the kernels (CUDA: always AMP)
+    # CPU: bfloat16 autocast where the CPU has it natively (CUDA: always AMP). Off by default:
+    # with torch 2.13's oneDNN it diverged or crashed on an AVX-512 BF16 EPYC (README).
+    bf16: bool = False
     channels_last: bool = True
     device: str = "auto"
     workers: int = 1
@@ -104,7 +107,10 @@ class TrainOptions:
 
     def validate(self) -> None:
         checks = [
-            (self.epochs >= 1, f"--epochs must be at least 1, got {self.epochs}"),
+            (
+                self.epochs is None or self.epochs >= 1,
+                f"--epochs must be at least 1, got {self.epochs}",
+            ),
             (self.batch_size >= 1, f"--batch must be at least 1, got {self.batch_size}"),
             (self.accum_steps >= 1, f"--accum must be at least 1, got {self.accum_steps}"),
             (self.lr > 0, f"--lr must be positive, got {self.lr}"),
@@ -137,6 +143,10 @@ class TrainOptions:
 # Checkpoints.
 
 
+class TrainingDiverged(ValueError):
+    """The training loss became NaN or infinite; the epoch in progress is not saved."""
+
+
 def atomic_torch_save(obj, path: Path) -> None:
     """``torch.save`` through the dataset writer's atomic open: a torn write keeps the old file."""
     with atomic_open(path, "wb") as f:
@@ -157,8 +167,25 @@ def load_checkpoint(path: str | Path) -> dict:
     return ckpt
 
 
-def model_from_checkpoint(ckpt: dict) -> tuple[RRCommNet, list[str]]:
-    """The trained network (eval mode, CPU) and its class names."""
+def non_finite_tensors(state: dict) -> list[str]:
+    """Names of the floating-point tensors of a state dict that hold NaN or infinite values."""
+    return [
+        name
+        for name, value in state.items()
+        if torch.is_tensor(value) and value.is_floating_point() and not value.isfinite().all()
+    ]
+
+
+def model_from_checkpoint(
+    ckpt: dict, path: str | Path = "checkpoint"
+) -> tuple[RRCommNet, list[str]]:
+    """The trained network (eval mode, CPU) and its class names; refuses NaN weights."""
+    broken = non_finite_tensors(ckpt["model"])
+    if broken:
+        raise ValueError(
+            f"{path}: {len(broken)} weight tensors hold NaN or infinite values (first "
+            f"{broken[0]}): the run that wrote it diverged"
+        )
     config = RRCommNetConfig.from_dict(ckpt["config"])
     model = build_rrcommnet(config=config)
     model.load_state_dict(ckpt["model"])
@@ -286,6 +313,14 @@ def train_one_epoch(
         with runtime.autocast(device, amp_dtype):
             logits = model(clips)
             loss = F.cross_entropy(logits.float(), labels)
+        if not torch.isfinite(loss.detach()):
+            hint = " or without --bf16" if amp_dtype is not None else ""
+            raise TrainingDiverged(
+                f"training diverged: the loss became {float(loss.detach()):g} at epoch {epoch}, "
+                f"batch {i + 1} of {num_batches} ({amp_dtype or torch.float32}); nothing of this "
+                f"epoch was saved, so last.pt and best.pt hold earlier epochs only. Start again "
+                f"with a lower --lr{hint}"
+            )
         scaler.scale(loss / group).backward()
         if (i + 1) % accum_steps == 0 or i + 1 == num_batches:
             scaler.step(optimizer)
@@ -337,6 +372,20 @@ def validate(
 # The run.
 
 
+# Command-line flags of the run-defining options whose flag is not --<name with dashes>.
+_FLAGS = {
+    "batch_size": "--batch",
+    "accum_steps": "--accum",
+    "flip": "--no-flip",
+    "bf16": "--bf16",
+    "warmup_frac": "no flag: TrainOptions.warmup_frac",
+}
+
+
+def _flag(name: str) -> str:
+    return _FLAGS.get(name, "--" + name.replace("_", "-"))
+
+
 def _check_resume(options: TrainOptions, ckpt: dict, path: Path) -> None:
     stored = ckpt["options"]
     defaults = {f.name: f.default for f in dataclasses.fields(TrainOptions)}
@@ -344,8 +393,9 @@ def _check_resume(options: TrainOptions, ckpt: dict, path: Path) -> None:
         then = stored.get(name, defaults[name])
         if then != getattr(options, name):
             raise ValueError(
-                f"cannot resume {path}: {name}={getattr(options, name)!r} differs from the run's "
-                f"{then!r}; resume with the run's options or start a new --out"
+                f"cannot resume {path}: {name}={getattr(options, name)!r} ({_flag(name)}) "
+                f"differs from the run's {then!r}; resume with the run's options or start a new "
+                f"--out"
             )
     if options.epochs < ckpt["epoch"]:
         raise ValueError(
@@ -447,8 +497,12 @@ def train(options: TrainOptions) -> dict:
             file=sys.stderr,
         )
     ckpt = None
+    if options.epochs is None and not options.resume:
+        options.epochs = DEFAULT_EPOCHS
     if options.resume:
         ckpt = load_checkpoint(last_path)
+        if options.epochs is None:  # a bare --resume continues the run's own schedule
+            options.epochs = ckpt["options"].get("epochs", DEFAULT_EPOCHS)
         _check_resume(options, ckpt, last_path)
         check_classes(ckpt["class_names"], dataset, last_path)
         config = _resumed_config(config, ckpt, last_path, model_name=options.model)
@@ -578,6 +632,13 @@ def train(options: TrainOptions) -> dict:
             "best_val_accuracy": best_val,
         }
         model_state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
+        broken = non_finite_tensors(model_state)
+        if broken:
+            raise TrainingDiverged(
+                f"training diverged: after epoch {epoch} {len(broken)} weight tensors hold NaN or "
+                f"infinite values (first {broken[0]}); this epoch was not saved. Start again with "
+                f"a lower --lr" + (" or without --bf16" if amp_dtype is not None else "")
+            )
         if improved:  # best first: a kill between the two writes only repeats this epoch
             atomic_torch_save(
                 {**state, "model": model_state, "val_accuracy": line["val_accuracy"]}, best_path
