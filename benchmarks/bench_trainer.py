@@ -6,8 +6,8 @@ Prints, as medians over ``--repeats`` timed runs after one warm-up run:
   for RRCommNet (64 x 112 x 112), RRCommNet-Skip (32 x 112 x 112) and the CPU variant
   (``rrcommnet-cpu``, 32 x 64 x 64), in float32 (default layout and channels-last 3D) and in
   bfloat16 autocast + channels-last (only where the CPU has oneDNN's bfloat16 kernels: without
-  them it is over 100x slower). The trainer's column is bfloat16 where the CPU has it natively
-  (AVX-512 BF16 or AMX), else float32 + channels-last (emulated bfloat16 is slower);
+  them it is over 100x slower). The trainer's column is its CPU default, float32 +
+  channels-last (bfloat16 is ``--bf16``'s, and only where the CPU has it natively);
 * the time of the paper's test input, one window in 10 crops (a ``[10, T, 3, s, s]`` batch),
   for the same models and precisions;
 * the effect of glibc's allocator settings on the full model's training step (off, set at run
@@ -212,14 +212,13 @@ def main() -> int:
     from aqua_sim.rrcommnet import runtime
 
     # bf16 is measured where oneDNN has kernels for it (native or emulated); the trainer's
-    # column is what the trainer picks by default here.
+    # column is its CPU default, float32 + channels-last (bfloat16 only with --bf16).
     precisions = PRECISIONS if runtime.cpu_has_bf16_kernels() else PRECISIONS[:2]
-    cpu_default = runtime.autocast_dtype(torch.device("cpu"), cpu_bf16=True)
-    trainer = "bf16" if cpu_default is torch.bfloat16 else "fp32-cl"
+    trainer = "fp32-cl"
     if "bf16" not in precisions:
-        print("no oneDNN bfloat16 kernels on this CPU: bf16 not measured, the trainer runs fp32")
-    elif trainer != "bf16":
-        print("bfloat16 is emulated on this CPU (no AVX-512 BF16 or AMX): the trainer runs fp32")
+        print("no oneDNN bfloat16 kernels on this CPU: bf16 not measured (--bf16 runs fp32)")
+    elif runtime.autocast_dtype(torch.device("cpu"), cpu_bf16=True) is None:
+        print("bfloat16 is emulated on this CPU (no AVX-512 BF16 or AMX): --bf16 runs fp32")
     common = ["--repeats", str(repeats), "--threads", str(args.threads)]
     if args.frames is not None:
         common += ["--frames", str(args.frames)]

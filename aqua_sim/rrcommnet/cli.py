@@ -102,7 +102,7 @@ def _add_runtime_arguments(p: argparse.ArgumentParser) -> None:
         "--bf16",
         action="store_true",
         help="CPU: bfloat16 autocast where the CPU has native bfloat16 (x86 AVX-512 BF16 or "
-        "AMX), 1.5-3x faster; off by default, because with torch 2.13's oneDNN it made training "
+        "AMX), 1.1-2.4x faster; off by default, because with torch 2.13's oneDNN it made training "
         "diverge or crash on an AVX-512 BF16 EPYC (README); elsewhere float32 is used anyway. "
         "CUDA always uses AMP",
     )
