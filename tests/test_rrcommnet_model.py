@@ -312,10 +312,13 @@ def test_pretrained_loader_refuses_a_checkpoint_that_does_not_fit(tmp_path):
     wider = dataclasses.replace(small, stem_channels=16)
     path = tmp_path / "other.pth"
     torch.save(_random_state(hara_layout_keys(wider)), path)
-    with pytest.raises(ValueError, match=r"other\.pth does not fit.*conv1\.weight"):
+    with pytest.raises(ValueError, match=r"other\.pth does not fit.*conv1\.weight.*use --init"):
         load_pretrained_backbone(build_rrcommnet(config=small), path)
     with pytest.raises(FileNotFoundError, match="missing.pth"):
         load_pretrained_backbone(build_rrcommnet(config=small), tmp_path / "missing.pth")
     (tmp_path / "junk.pth").write_bytes(b"not a checkpoint")
-    with pytest.raises(ValueError, match="junk.pth"):
+    with pytest.raises(ValueError, match=r"junk\.pth: not a PyTorch checkpoint"):
         load_pretrained_backbone(build_rrcommnet(config=small), tmp_path / "junk.pth")
+    (tmp_path / "cut.pth").write_bytes(path.read_bytes()[:1000])
+    with pytest.raises(ValueError, match=r"cut\.pth: a truncated or damaged checkpoint"):
+        load_pretrained_backbone(build_rrcommnet(config=small), tmp_path / "cut.pth")

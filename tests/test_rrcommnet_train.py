@@ -297,6 +297,13 @@ def _trained_once(dataset_root, out) -> Path:
     return out / "last.pt"
 
 
+def test_a_file_that_is_not_a_checkpoint_is_named(tmp_path):
+    junk = tmp_path / "dataset.json"
+    junk.write_text('{"not": "a checkpoint"}\n')
+    with pytest.raises(ValueError, match=r"dataset\.json: not a PyTorch checkpoint"):
+        load_checkpoint(junk)
+
+
 def test_cli_train_names_a_missing_dataset(tmp_path, capsys):
     from aqua_sim.cli import main
 

@@ -423,6 +423,17 @@ def count_parameters(module: nn.Module) -> int:
     return sum(p.numel() for p in module.parameters())
 
 
+def torch_load_problem(exc: Exception) -> str:
+    """A one-line reason why ``torch.load(..., weights_only=True)`` failed, for error messages
+    (torch's own advises loading unsafely and filing an issue, which is wrong advice here)."""
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+    if "weights only load failed" in text.lower() or "unpickl" in type(exc).__name__.lower():
+        return "not a PyTorch checkpoint (or a damaged one)"
+    if "PytorchStreamReader failed" in text:
+        return "a truncated or damaged checkpoint (its zip archive is incomplete)"
+    return text[:200]
+
+
 def load_pretrained_backbone(model: RRCommNet, path: str | Path) -> dict[str, list[str]]:
     """Load Kinetics 3D ResNeXt weights (3D-ResNets-PyTorch layout) into ``model.backbone``.
 
@@ -438,7 +449,9 @@ def load_pretrained_backbone(model: RRCommNet, path: str | Path) -> dict[str, li
     try:
         blob = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # pickle errors, truncated files, non-tensor payloads
-        raise ValueError(f"cannot read pretrained weights {path}: {exc}") from exc
+        raise ValueError(
+            f"cannot read pretrained weights {path}: {torch_load_problem(exc)}"
+        ) from exc
     state = blob.get("state_dict", blob) if isinstance(blob, dict) else None
     if not isinstance(state, dict):
         raise ValueError(f"{path} holds no state dict")
@@ -472,6 +485,10 @@ def load_pretrained_backbone(model: RRCommNet, path: str | Path) -> dict[str, li
         )
     if problems or not loaded:
         detail = "; ".join(problems) or "no key matched"
-        raise ValueError(f"{path} does not fit this RRCommNet variant: {detail}")
+        raise ValueError(
+            f"{path} does not fit this RRCommNet variant: {detail} (--pretrained takes Kinetics "
+            f"3D ResNeXt-101 weights for rrcommnet or rrcommnet-skip; to start from an aqua-sim "
+            f"run's checkpoint use --init)"
+        )
     model.backbone.load_state_dict(own)
     return {"loaded": loaded, "skipped": skipped}

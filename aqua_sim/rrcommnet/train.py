@@ -40,6 +40,7 @@ from aqua_sim.rrcommnet.model import (
     build_rrcommnet,
     get_config,
     load_pretrained_backbone,
+    torch_load_problem,
 )
 
 CHECKPOINT_FORMAT = "aqua-sim-rrcommnet/1"
@@ -161,7 +162,7 @@ def load_checkpoint(path: str | Path) -> dict:
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:
-        raise ValueError(f"cannot read checkpoint {path}: {exc}") from exc
+        raise ValueError(f"cannot read checkpoint {path}: {torch_load_problem(exc)}") from exc
     if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
         raise ValueError(f"{path} is not an aqua-sim RRCommNet checkpoint")
     return ckpt
