@@ -171,11 +171,17 @@ def load_gestures(directory: Path | str = GESTURES_DIR) -> dict[str, Gesture]:
         raise ConfigError(directory, "", "no gesture files (*.yaml) found")
     gestures = [load_gesture(p) for p in paths]
     gestures.sort(key=lambda g: (g.index, g.id))
-    seen: dict[int, str] = {}
+    seen: dict[int, Gesture] = {}
     for g in gestures:
         if g.index in seen:
-            raise ConfigError(g.path, "index", f"index {g.index} already used by '{seen[g.index]}'")
-        seen[g.index] = g.id
+            other = seen[g.index]
+            raise ConfigError(
+                g.path,
+                "index",
+                f"index {g.index} is also that of '{other.id}' in {other.path}; every message "
+                f"needs an index of its own",
+            )
+        seen[g.index] = g
     return {g.id: g for g in gestures}
 
 

@@ -64,8 +64,9 @@ def test_bad_values_are_refused_with_file_and_field(tmp_path, old, new, field, w
 def test_duplicate_class_index_is_refused(tmp_path):
     write(tmp_path, GOOD, "a.yaml")
     write(tmp_path, GOOD, "b.yaml")
-    with pytest.raises(ConfigError, match="index 1 already used"):
+    with pytest.raises(ConfigError, match="index 1 is also that of") as info:
         load_gestures(tmp_path)
+    assert "a.yaml" in str(info.value) and "b.yaml" in str(info.value)  # both files named
 
 
 def test_variation_keeps_whole_turns_and_scales_the_rest(tmp_path):
