@@ -16,8 +16,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description=(
             "Flies each gesture and prints, per gesture, the worst geodesic orientation error at "
             "a segment end, the duration against the paper's measured average, the accumulated "
-            "rotation of multi-turn segments and the displacement. Exit code 1 if any gesture "
-            "misses its angles by more than --tolerance-deg."
+            "rotation of multi-turn segments (and, with --json, the displacement). Exit code 1 "
+            "if any gesture misses its angles by more than --tolerance-deg."
         ),
     )
     p.add_argument(
@@ -115,11 +115,11 @@ def run(args: argparse.Namespace) -> int:
                 f"{s['axis']} {s['commanded_deg']:.0f} -> {s['achieved_deg']:.1f}"
                 for s in summary["spins"]
             )
-            paper = summary["paper_duration_s"] or float("nan")
-            d_err = summary["duration_error_pct"] or 0.0
+            paper, d_err = summary["paper_duration_s"], summary["duration_error_pct"]
+            versus = "     -      -" if paper is None else f"{paper:6.2f} {d_err:+5.1f}%"
             print(
                 f"{gesture.id:22s} {summary['worst_error_deg']:7.2f} deg {traj.duration_s:7.2f}s "
-                f"{paper:6.2f} {d_err:+5.1f}%  {spins}"
+                f"{versus}  {spins}"
             )
         if args.save:
             save_trajectory(args.save, traj)

@@ -573,8 +573,12 @@ def _predict(args: argparse.Namespace) -> int:
     try:
         runtime.set_threads(args.threads)
         clip = Path(args.clip)
+        if clip.is_dir():
+            raise ValueError(f"{clip} is a folder: predict takes one video file (an .mp4)")
         if not clip.is_file():
             raise FileNotFoundError(f"clip not found: {clip}")
+        if args.top < 1:
+            raise ValueError(f"--top must be at least 1, got {args.top}")
         model, classes = model_from_checkpoint(load_checkpoint(args.checkpoint), args.checkpoint)
         _check_phases(model.config, args.phases, args.checkpoint)
         device = runtime.pick_device(args.device)

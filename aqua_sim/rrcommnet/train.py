@@ -576,10 +576,21 @@ def train(options: TrainOptions) -> dict:
     # The metrics file is rewritten from the checkpoint's history: no duplicate or lost lines.
     write_text(metrics_path, "".join(json.dumps(h) + "\n" for h in history))
 
+    val_waters = sorted({r.condition for r in val_records})
+    validating = (
+        f"validating on {len(val_records)} clips of {', '.join(val_waters)}"
+        if val_records
+        else "no validation"
+    )
+    epochs = (
+        f"epochs {start_epoch + 1}-{options.epochs}"
+        if start_epoch < options.epochs
+        else f"all {options.epochs} epochs already done (a larger --epochs continues it)"
+    )
     print(
         f"training {options.model} ({sum(p.numel() for p in model.parameters()):,} parameters) on "
-        f"{len(train_records)} clips, validating on {len(val_records)}; device {device}, "
-        f"precision {amp_dtype or torch.float32}; epochs {start_epoch + 1}-{options.epochs}",
+        f"{len(train_records)} clips, {validating}; device {device}, "
+        f"precision {amp_dtype or torch.float32}; {epochs}",
         file=sys.stderr,
     )
     last_epoch = (
