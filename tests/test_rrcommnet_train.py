@@ -149,6 +149,8 @@ def test_bad_runs_are_refused(dataset_root, tmp_path):
     train(_options(dataset_root, out, epochs=1))
     with pytest.raises(FileExistsError, match="pass --resume"):
         train(_options(dataset_root, out, epochs=2))
+    with pytest.raises(ValueError, match="^--frames must be at least 1"):  # before last.pt's
+        train(_options(dataset_root, out, model_overrides={"num_frames": 0}))
     with pytest.raises(ValueError, match=r"lr=0.1 \(--lr\) differs"):
         train(_options(dataset_root, out, epochs=2, lr=0.1, resume=True))
     with pytest.raises(ValueError, match=r"bf16=True \(--bf16\) differs"):

@@ -439,6 +439,18 @@ CONFIG_FLAGS = {
 }
 
 
+def _check_model_flags(options: TrainOptions) -> None:
+    """Refuse bad --frames / --crop-px / ... before anything is read, naming the flag."""
+    try:
+        get_config(options.model, num_classes=2, **options.model_overrides)
+    except ValueError as exc:
+        message = str(exc)
+        for name, flag in CONFIG_FLAGS.items():
+            if message.startswith(name):
+                message = flag + message[len(name) :]
+        raise ValueError(message) from None
+
+
 # Config fields a resumed run keeps from its checkpoint whatever the variant now says: they
 # shape no tensor and no option sets them, so a run begun before they existed goes on as it began.
 KEPT_ON_RESUME = ("mask_keep_one",)
@@ -473,6 +485,7 @@ def _resumed_config(
 def train(options: TrainOptions) -> dict:
     """Run (or resume) training as ``options`` say; returns a summary of the run."""
     options.validate()
+    _check_model_flags(options)
     out = Path(options.out)
     last_path, best_path = out / "last.pt", out / "best.pt"
     metrics_path = out / "metrics.jsonl"
