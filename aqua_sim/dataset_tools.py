@@ -178,7 +178,8 @@ def _check_clip(out_dir, split, record, labels, geometry, layers, decode, report
         return
     report.frames += count
     if count != record.get("frames"):
-        problem(f"{name}: {count} frames decoded, metadata says {record.get('frames')}")
+        counted = "frames decoded" if decode else "video packets"
+        problem(f"{name}: {count} {counted}, metadata says {record.get('frames')} frames")
     if (info["width"], info["height"]) != (width, height):
         problem(f"{name}: {info['width']}x{info['height']}, dataset is {width}x{height}")
     if info["codec"] != "h264" or info["pix_fmt"] != video.PIX_FMT:
