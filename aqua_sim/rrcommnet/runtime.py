@@ -4,7 +4,9 @@ Measured on 2-core CPUs (BENCHMARKS.md): channels-last 3D plus bfloat16 autocast
 faster than fp32 where the CPU does bfloat16 in hardware (AVX-512 BF16 or AMX). Where oneDNN
 only emulates it (AVX-512 without BF16, e.g. a Skylake-SP Xeon) bfloat16 is 2-3.5x slower than
 fp32, and without oneDNN's bfloat16 kernels at all (AVX2 only, e.g. an AMD Zen 1 EPYC) over
-100x slower, so autocast is used only where the CPU has native bfloat16.
+100x slower, so CPU autocast is used only where the CPU has native bfloat16, and only when
+asked for (``--bf16``): on an AVX-512 BF16 EPYC with torch 2.13 bfloat16 training crashed in
+oneDNN or went to NaN (BENCHMARKS.md), so float32 is the CPU default.
 glibc returning freed activation memory to the OS with ``munmap`` and faulting it back in on
 the next step costs up to half the step time, which ``tune_glibc_malloc`` avoids. On CUDA,
 autocast runs bfloat16 where the GPU supports it, else float16 with a gradient scaler.
