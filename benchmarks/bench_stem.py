@@ -11,8 +11,8 @@ steps after two warm-up steps, and their ratio. Only meaningful on a CPU with na
 (AVX-512 BF16 or AMX).
 
 Run: ``.venv/bin/python benchmarks/bench_stem.py`` (about 2 minutes on 2 cores; ``--model
-rrcommnet --frames 64 --repeats 3`` about 5). Figures go to BENCHMARKS.md ("The stem in
-float32"), with the load average.
+rrcommnet --frames 64 --repeats 3`` about 5). Figures go to BENCHMARKS.md ("bfloat16 on
+an AVX-512 BF16 EPYC"), with the load average.
 """
 
 from __future__ import annotations

@@ -285,7 +285,7 @@ class ResNeXt3DBackbone(nn.Module):
         oneDNN 3.12 (torch 2.13's) corrupts the heap in the bfloat16 weight gradient of this
         3-channel 7x7x7 convolution for some shapes (seen at 4 frames on an AVX-512 BF16 AMD
         EPYC): the process then aborts or hangs. So the stem runs in float32 whenever a
-        gradient may follow (BENCHMARKS.md, "The stem in float32", for its cost).
+        gradient may follow (its cost: BENCHMARKS.md, "bfloat16 on an AVX-512 BF16 EPYC").
         """
         if x.device.type == "cpu" and torch.is_grad_enabled() and _cpu_autocast_enabled():
             with torch.autocast("cpu", enabled=False):

@@ -47,8 +47,8 @@ CHECKPOINT_FORMAT = "aqua-sim-rrcommnet/1"
 # AdamW peak learning rates. The paper's 1e-4 fine-tunes Kinetics weights; from random weights
 # the CPU variant learns several times faster at 1e-3 (RESULTS.md, "Learning rate").
 FINETUNE_LR = 1e-4
-DEFAULT_EPOCHS = 30
 SCRATCH_LR = 1e-3
+DEFAULT_EPOCHS = 30
 # Options that define the run: a resume must not change them (it would not continue the run).
 _RUN_DEFINING = (
     "model",
