@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from aqua_sim import ENVIRONMENTS_DIR, REPO_ROOT
+from aqua_sim import DATA_FOLDERS_HINT, ENVIRONMENTS_DIR, REPO_ROOT
 from aqua_sim.config import ConfigError, Fields, load_yaml, select_by_id
 from aqua_sim.hydro import WaterParams
 
@@ -459,7 +459,7 @@ def load_conditions(directory: Path | str = ENVIRONMENTS_DIR) -> dict[str, Condi
     directory = Path(directory)
     paths = sorted(directory.glob("*.yaml"))
     if not paths:
-        raise ConfigError(directory, "", "no condition files (*.yaml) found")
+        raise ConfigError(directory, "", f"no condition files (*.yaml) found; {DATA_FOLDERS_HINT}")
     return {c.id: c for c in (load_condition(p) for p in paths)}
 
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aqua_sim import GESTURES_DIR, rotations
+from aqua_sim import DATA_FOLDERS_HINT, GESTURES_DIR, rotations
 from aqua_sim.config import ConfigError, Fields, load_yaml, select_by_id
 
 MESSAGE_TYPES = ("D", "I/C", "CC")  # directive, information/command, communication control
@@ -168,7 +168,7 @@ def load_gestures(directory: Path | str = GESTURES_DIR) -> dict[str, Gesture]:
     directory = Path(directory)
     paths = sorted(directory.glob("*.yaml"))
     if not paths:
-        raise ConfigError(directory, "", "no gesture files (*.yaml) found")
+        raise ConfigError(directory, "", f"no gesture files (*.yaml) found; {DATA_FOLDERS_HINT}")
     gestures = [load_gesture(p) for p in paths]
     gestures.sort(key=lambda g: (g.index, g.id))
     seen: dict[int, Gesture] = {}

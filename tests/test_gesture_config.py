@@ -61,6 +61,11 @@ def test_bad_values_are_refused_with_file_and_field(tmp_path, old, new, field, w
     assert str(path) in message and f"'{field}'" in message and words in message, message
 
 
+def test_a_folder_without_gestures_says_where_they_are_read_from(tmp_path):
+    with pytest.raises(ConfigError, match=r"no gesture files .*pip install -e.*AQUA_SIM_ROOT"):
+        load_gestures(tmp_path)
+
+
 def test_duplicate_class_index_is_refused(tmp_path):
     write(tmp_path, GOOD, "a.yaml")
     write(tmp_path, GOOD, "b.yaml")
