@@ -342,7 +342,7 @@ def test_cli_evaluate_ensemble(checkpoint, dataset_root, tmp_path, capsys):
     assert main(args + ["--checkpoint", str(checkpoint)]) == 2
     assert "--ensemble needs two or more --checkpoint" in capsys.readouterr().err
     assert main(args + ["--checkpoint", str(checkpoint)] * 2) == 0, capsys.readouterr().err
-    name = checkpoint.parent.name
+    name = f"{checkpoint.parent.name}-{checkpoint.stem}"  # one folder twice: named by file
     reports = {
         n: json.loads((tmp_path / "r" / n / "metrics.json").read_text())
         for n in (name, name + "+", "ensemble")
