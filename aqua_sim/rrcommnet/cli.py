@@ -486,14 +486,14 @@ def _evaluate(args: argparse.Namespace) -> int:
 
         models, names = [], []
         folders = [Path(p).resolve().parent.name or "model" for p in args.checkpoint]
-        for path in args.checkpoint:  # every checkpoint is checked before any clip is read
+        # every checkpoint is checked before any clip is read
+        for path, folder in zip(args.checkpoint, folders, strict=True):
             ckpt = load_checkpoint(path)
             check_classes(ckpt["class_names"], dataset, path)
             model, classes = model_from_checkpoint(ckpt, path)
             _check_phases(model.config, args.phases, path)
             models.append(runtime.prepare_model(model, device, channels_last=device.type == "cpu"))
-            folder = Path(path).resolve().parent.name or "model"
-            # best.pt and last.pt of one run: name them by file, not folder+ and folder++
+            # best.pt and last.pt of one run: name them by file, not folder and folder+
             same_folder = folders.count(folder) > 1
             names.append(unique(f"{folder}-{Path(path).stem}" if same_folder else folder))
         members = reval.evaluate_records(

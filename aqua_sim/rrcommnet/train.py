@@ -148,6 +148,10 @@ class TrainingDiverged(ValueError):
     """The training loss became NaN or infinite; the epoch in progress is not saved."""
 
 
+def _restart_advice(amp_dtype) -> str:
+    return "Start again with a lower --lr" + (" or without --bf16" if amp_dtype else "")
+
+
 def atomic_torch_save(obj, path: Path) -> None:
     """``torch.save`` through the dataset writer's atomic open: a torn write keeps the old file."""
     with atomic_open(path, "wb") as f:
@@ -314,13 +318,13 @@ def train_one_epoch(
         with runtime.autocast(device, amp_dtype):
             logits = model(clips)
             loss = F.cross_entropy(logits.float(), labels)
-        if not torch.isfinite(loss.detach()):
-            hint = " or without --bf16" if amp_dtype is not None else ""
+        loss_value = float(loss.detach())  # the one host sync of the step
+        if not math.isfinite(loss_value):
             raise TrainingDiverged(
-                f"training diverged: the loss became {float(loss.detach()):g} at epoch {epoch}, "
-                f"batch {i + 1} of {num_batches} ({amp_dtype or torch.float32}); nothing of this "
-                f"epoch was saved, so last.pt and best.pt hold earlier epochs only. Start again "
-                f"with a lower --lr{hint}"
+                f"training diverged: the loss became {loss_value:g} at epoch {epoch}, batch "
+                f"{i + 1} of {num_batches} ({amp_dtype or torch.float32}); nothing of this epoch "
+                f"was saved, so last.pt and best.pt hold earlier epochs only. "
+                f"{_restart_advice(amp_dtype)}"
             )
         scaler.scale(loss / group).backward()
         if (i + 1) % accum_steps == 0 or i + 1 == num_batches:
@@ -330,7 +334,7 @@ def train_one_epoch(
             scheduler.step()
             steps += 1
         step_time_s += time.perf_counter() - t0
-        total_loss += float(loss.detach()) * len(labels)
+        total_loss += loss_value * len(labels)
         correct += int((logits.argmax(1) == labels).sum())
         seen += len(labels)
         bar.set_postfix(loss=f"{total_loss / seen:.3f}", acc=f"{correct / seen:.2f}")
@@ -661,8 +665,8 @@ def train(options: TrainOptions) -> dict:
         if broken:
             raise TrainingDiverged(
                 f"training diverged: after epoch {epoch} {len(broken)} weight tensors hold NaN or "
-                f"infinite values (first {broken[0]}); this epoch was not saved. Start again with "
-                f"a lower --lr" + (" or without --bf16" if amp_dtype is not None else "")
+                f"infinite values (first {broken[0]}); this epoch was not saved. "
+                f"{_restart_advice(amp_dtype)}"
             )
         if improved:  # best first: a kill between the two writes only repeats this epoch
             atomic_torch_save(
