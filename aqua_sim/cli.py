@@ -9,8 +9,10 @@ import argparse
 import os
 import sys
 
-from aqua_sim import __version__, dataset_cli, sim_cli
+from aqua_sim import __version__
+from aqua_sim.dataset import cli as dataset_cli
 from aqua_sim.rrcommnet import cli as rrcommnet_cli
+from aqua_sim.sim import cli as sim_cli
 
 # Modules that add subcommands; each has ``register(subparsers)``.
 _COMMAND_MODULES = (sim_cli, dataset_cli, rrcommnet_cli)

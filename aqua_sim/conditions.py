@@ -2,7 +2,7 @@
 dataclasses, and a sampler that draws more conditions from the same per-family distributions.
 
 A condition fixes everything about the water a clip is filmed in: the arena (floor, walls,
-objects), the hydrodynamics (an ``aqua_sim.hydro.WaterParams``), the optics (Jerlov water type,
+objects), the hydrodynamics (an ``aqua_sim.sim.hydro.WaterParams``), the optics (Jerlov water type,
 veiling light B_inf, marine snow), the robot's colour, the light, the listener camera and the
 sensor. Angles are degrees in YAML and radians in code; colours are display (sRGB) values 0-1.
 """
@@ -19,11 +19,11 @@ import numpy as np
 
 from aqua_sim import DATA_FOLDERS_HINT, ENVIRONMENTS_DIR, REPO_ROOT
 from aqua_sim.config import ConfigError, Fields, load_yaml, select_by_id
-from aqua_sim.hydro import WaterParams
+from aqua_sim.sim.hydro import WaterParams
 
 FAMILIES = ("pool", "lake", "ocean", "reef")
 SPLITS = ("train", "test")
-#: Jerlov (1976) water classes, clearest first; coefficients in ``aqua_sim.optics``.
+#: Jerlov (1976) water classes, clearest first; coefficients in ``aqua_sim.render.optics``.
 JERLOV_TYPES = ("I", "IA", "IB", "II", "III", "1C", "3C", "5C", "7C", "9C")
 TEXTURES = (
     "pool_tiles", "mosaic_tiles", "concrete", "sand", "sand_ripples", "gravel", "pebbles",

@@ -35,7 +35,7 @@ class RenderOnly:
 
     def __call__(self, payload):
         from aqua_sim.dataset import clip_generators
-        from aqua_sim.dataset_worker import make_renderer
+        from aqua_sim.dataset.worker import make_renderer
 
         job, condition, traj = payload
         if self.condition != condition.id:
@@ -100,9 +100,9 @@ def render_only(messages, conditions, workers, size):
 
     from aqua_sim.conditions import load_conditions
     from aqua_sim.dataset import clip_generators, plan_jobs
-    from aqua_sim.dataset_pool import Task, run_tasks
-    from aqua_sim.gestures import load_gestures
-    from aqua_sim.simulate import simulate_gesture
+    from aqua_sim.dataset.pool import Task, run_tasks
+    from aqua_sim.sim.gestures import load_gestures
+    from aqua_sim.sim.simulate import simulate_gesture
 
     gestures, all_conditions = load_gestures(), load_conditions()
     chosen = [all_conditions[c] for c in conditions]
@@ -139,7 +139,7 @@ def render_only(messages, conditions, workers, size):
 def dataset_frames() -> int:
     """Frames of the default dataset (every message in every condition, nominal tempo)."""
     from aqua_sim.conditions import load_conditions
-    from aqua_sim.gestures import load_gestures
+    from aqua_sim.sim.gestures import load_gestures
 
     per_condition = sum(round(g.duration_s * 30.0) for g in load_gestures().values())
     return per_condition * len(load_conditions())

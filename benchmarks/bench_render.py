@@ -33,15 +33,16 @@ def _uptime() -> str:
 
 
 def _setup():
-    from aqua_sim import render
+    from aqua_sim.render import gl
+    from aqua_sim.render import renderer as render
 
-    render.limit_render_threads(1)
+    gl.limit_render_threads(1)
     return render
 
 
 def _trajectory(condition, frames: int):
-    from aqua_sim.gestures import load_gestures
-    from aqua_sim.simulate import simulate_gesture
+    from aqua_sim.sim.gestures import load_gestures
+    from aqua_sim.sim.simulate import simulate_gesture
 
     traj = simulate_gesture(
         load_gestures()["yes"], rng=np.random.default_rng(0), water=condition.water, fps=30.0,

@@ -13,8 +13,8 @@ import platform
 import statistics
 import time
 
-from aqua_sim.gestures import load_gestures
-from aqua_sim.simulate import simulate_gesture
+from aqua_sim.sim.gestures import load_gestures
+from aqua_sim.sim.simulate import simulate_gesture
 
 
 def main():

@@ -13,7 +13,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from aqua_sim import video
+from aqua_sim.dataset import video
 
 
 def main():

@@ -6,7 +6,7 @@ import mujoco
 import pytest
 import trimesh
 
-from aqua_sim import robot
+from aqua_sim.sim import robot
 
 AQUA = robot.AQUA_DIR
 

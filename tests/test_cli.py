@@ -128,7 +128,7 @@ def test_validate_refuses_what_is_not_a_dataset(capsys, tmp_path):
 
 def test_list_names_every_message_and_condition(capsys):
     from aqua_sim.conditions import load_conditions
-    from aqua_sim.gestures import load_gestures
+    from aqua_sim.sim.gestures import load_gestures
 
     code, out, _ = _run(capsys, "list")
     assert code == 0

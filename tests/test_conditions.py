@@ -29,7 +29,7 @@ from aqua_sim.conditions import (
     within_prior,
 )
 from aqua_sim.config import ConfigError
-from aqua_sim.hydro import WaterParams
+from aqua_sim.sim.hydro import WaterParams
 
 FILES = sorted(ENVIRONMENTS_DIR.glob("*.yaml"))
 

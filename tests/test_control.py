@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
-from aqua_sim import rotations
-from aqua_sim.control import AttitudeController, DepthController
-from aqua_sim.simulate import load_sim_config
-from aqua_sim.thrust import Allocator, FlipperBank
+from aqua_sim.sim import rotations
+from aqua_sim.sim.control import AttitudeController, DepthController
+from aqua_sim.sim.simulate import load_sim_config
+from aqua_sim.sim.thrust import Allocator, FlipperBank
 
 GAINS = load_sim_config().attitude
 

@@ -19,8 +19,10 @@ import numpy as np
 import pytest
 
 from aqua_sim import dataset
-from aqua_sim import dataset_files as files
-from aqua_sim.dataset_pool import Task, run_tasks
+from aqua_sim.dataset import files
+from aqua_sim.dataset import format as fmt
+from aqua_sim.dataset.pool import Task, run_tasks
+from aqua_sim.io import atomic_open, write_text
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -122,9 +124,9 @@ def test_plan_refuses_an_unknown_split():
 
 
 def test_class_folders_sort_in_class_order():
-    names = [files.class_folder(i, f"C{i}", 15) for i in (1, 2, 10, 15)]
+    names = [fmt.class_folder(i, f"C{i}", 15) for i in (1, 2, 10, 15)]
     assert names == sorted(names) == ["01_C1", "02_C2", "10_C10", "15_C15"]
-    assert files.class_folder(3, "X", 150) == "003_X"
+    assert fmt.class_folder(3, "X", 150) == "003_X"
 
 
 # -- writers ----------------------------------------------------------------------------------
@@ -153,7 +155,7 @@ def test_layers_round_trip(tmp_path):
     files.write_npz(tmp_path / "l.npz", files.encode_layers(depth, mask))
     back = files.decode_layers(tmp_path / "l.npz")
     assert back["depth_m"].shape == (3, 12, 16) and back["mask"].shape == (3, 12, 16)
-    err = np.abs(back["depth_m"] - np.minimum(np.stack(depth), files.DEPTH_MAX_M))
+    err = np.abs(back["depth_m"] - np.minimum(np.stack(depth), fmt.DEPTH_MAX_M))
     assert err.max() <= 0.0005 + 1e-6  # millimetre steps
     np.testing.assert_array_equal(back["mask"], np.stack(mask))
     only_mask = files.encode_layers(None, mask)
@@ -162,9 +164,9 @@ def test_layers_round_trip(tmp_path):
 
 def test_atomic_open_leaves_old_content_on_failure(tmp_path):
     target = tmp_path / "x.txt"
-    files.write_text(target, "old\n")
+    write_text(target, "old\n")
     with pytest.raises(KeyError):
-        with files.atomic_open(target, "w") as f:
+        with atomic_open(target, "w") as f:
             f.write("new, half written")
             raise KeyError("crash")
     assert target.read_text() == "old\n"
@@ -173,21 +175,21 @@ def test_atomic_open_leaves_old_content_on_failure(tmp_path):
 
 def test_metadata_survives_a_torn_last_line(tmp_path):
     path = tmp_path / "metadata.jsonl"
-    files.append_record(path, {"clip_id": "b", "file_name": "x/b.mp4", "label_id": 1})
-    files.append_record(path, {"clip_id": "a", "file_name": "x/a.mp4", "label_id": 0})
+    fmt.append_record(path, {"clip_id": "b", "file_name": "x/b.mp4", "label_id": 1})
+    fmt.append_record(path, {"clip_id": "a", "file_name": "x/a.mp4", "label_id": 0})
     with open(path, "a") as f:
         f.write('{"clip_id": "c", "file_na')  # killed mid-write
-    records, bad = files.read_records(path)
+    records, bad = fmt.read_records(path)
     assert [r["clip_id"] for r in records] == ["b", "a"] and bad == 1
-    files.write_records(path, records)
+    fmt.write_records(path, records)
     assert [json.loads(line)["clip_id"] for line in path.read_text().splitlines()] == ["a", "b"]
-    assert files.annotation_lines("train", records) == "train/x/a.mp4 0\ntrain/x/b.mp4 1\n"
+    assert fmt.annotation_lines("train", records) == "train/x/a.mp4 0\ntrain/x/b.mp4 1\n"
 
 
 def test_class_index_round_trip(tmp_path):
-    files.write_text(tmp_path / "classInd.txt", files.class_index_text(["A", "B_C"]))
+    write_text(tmp_path / "classInd.txt", fmt.class_index_text(["A", "B_C"]))
     assert (tmp_path / "classInd.txt").read_text() == "1 A\n2 B_C\n"
-    assert files.read_class_index(tmp_path / "classInd.txt") == ["A", "B_C"]
+    assert fmt.read_class_index(tmp_path / "classInd.txt") == ("A", "B_C")
 
 
 def test_stale_temporaries_are_removed(tmp_path):
@@ -339,7 +341,7 @@ def _tree(root: Path) -> dict[str, bytes]:
     return {
         p.relative_to(root).as_posix(): p.read_bytes()
         for p in sorted(root.rglob("*"))
-        if p.is_file() and p.name != files.LOCK_FILE
+        if p.is_file() and p.name != fmt.LOCK_FILE
     }
 
 
@@ -356,8 +358,8 @@ def reference(tmp_path_factory):
 
 
 def test_tiny_dataset_round_trips(reference):
-    from aqua_sim import video
-    from aqua_sim.dataset_tools import validate_dataset
+    from aqua_sim.dataset import video
+    from aqua_sim.dataset.tools import validate_dataset
 
     info = json.loads((reference / "dataset.json").read_text())
     assert info["num_classes"] == 15 and len(info["classes"]) == 15
@@ -445,7 +447,7 @@ def test_killed_run_resumed_equals_uninterrupted(reference, tmp_path):
     assert 1 <= listed < 4
     assert not (out / "SHA256SUMS").exists()  # written only once every clip is in
     # Whatever the kill interrupted, nothing named like a finished file is half-written.
-    from aqua_sim import video
+    from aqua_sim.dataset import video
 
     for mp4 in out.rglob("*.mp4"):
         assert video.count_frames(mp4, decode=True) == TINY_FRAMES
@@ -545,7 +547,7 @@ def test_overwrite_starts_again(reference, tmp_path):
 def test_validate_finds_broken_files(reference, tmp_path):
     import shutil
 
-    from aqua_sim.dataset_tools import validate_dataset
+    from aqua_sim.dataset.tools import validate_dataset
 
     out = tmp_path / "broken"
     shutil.copytree(reference, out)
@@ -569,7 +571,7 @@ def test_validate_finds_broken_files(reference, tmp_path):
 def test_validate_checks_every_file_against_sha256sums(reference, tmp_path):
     import shutil
 
-    from aqua_sim.dataset_tools import validate_dataset
+    from aqua_sim.dataset.tools import validate_dataset
 
     out = tmp_path / "edited"
     shutil.copytree(reference, out)
@@ -600,7 +602,7 @@ def test_validate_checks_every_file_against_sha256sums(reference, tmp_path):
 def test_export_to_frame_folders(reference, tmp_path):
     import cv2
 
-    from aqua_sim.dataset_tools import export_frames
+    from aqua_sim.dataset.tools import export_frames
 
     dest = tmp_path / "frames"
     assert export_frames(reference, dest) == (4, 4)
@@ -620,8 +622,8 @@ def test_export_to_frame_folders(reference, tmp_path):
 def test_preview_is_seeded_and_makes_a_contact_sheet(tmp_path):
     import cv2
 
-    from aqua_sim import video
-    from aqua_sim.dataset_tools import preview_clip
+    from aqua_sim.dataset import video
+    from aqua_sim.dataset.tools import preview_clip
 
     condition = _tiny_conditions()[0]
     kwargs = dict(condition=condition, size=(48, 32), fps=10.0)
@@ -640,7 +642,7 @@ def test_preview_is_seeded_and_makes_a_contact_sheet(tmp_path):
 
 def test_a_failing_clip_is_reported_and_the_others_are_made(tmp_path, monkeypatch, capsys):
     from aqua_sim.cli import main
-    from aqua_sim.dataset_worker import FAULT_ENV
+    from aqua_sim.dataset.worker import FAULT_ENV
 
     train_id = _tiny_conditions()[0]
     failing = f"YES__{train_id}__00"

@@ -3,7 +3,7 @@
 import pytest
 
 from aqua_sim.config import ConfigError
-from aqua_sim.gestures import Variation, load_gesture, load_gestures, vary
+from aqua_sim.sim.gestures import Variation, load_gesture, load_gestures, vary
 
 GOOD = """\
 name: TEST
@@ -83,7 +83,7 @@ def test_variation_keeps_whole_turns_and_scales_the_rest(tmp_path):
 
 
 def test_autopilot_file_is_validated(tmp_path):
-    from aqua_sim.simulate import AUTOPILOT_YAML, load_sim_config
+    from aqua_sim.sim.simulate import AUTOPILOT_YAML, load_sim_config
 
     config = load_sim_config()
     assert config.control_period_max_s <= 0.02 and config.attitude.torque_limit_n_m[1] > 0

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from aqua_sim import GESTURES_DIR
-from aqua_sim.gestures import load_gesture, load_gestures
-from aqua_sim.simulate import simulate_gesture
+from aqua_sim.sim.gestures import load_gesture, load_gestures
+from aqua_sim.sim.simulate import simulate_gesture
 
 GESTURE_FILES = sorted(GESTURES_DIR.glob("*.yaml"))
 TOLERANCE_DEG = 5.0

@@ -8,9 +8,9 @@ import math
 import numpy as np
 import pytest
 
-from aqua_sim import optics
 from aqua_sim.conditions import JERLOV_TYPES
-from aqua_sim.optics import (
+from aqua_sim.render import optics
+from aqua_sim.render.optics import (
     ImageFormation,
     MarineSnow,
     PinholeCamera,

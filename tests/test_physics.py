@@ -7,8 +7,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from aqua_sim import hydro, robot, rotations
-from aqua_sim.simulate import AquaPhysics, Clocks, load_sim_config
+from aqua_sim.sim import hydro, robot, rotations
+from aqua_sim.sim.simulate import AquaPhysics, Clocks, load_sim_config
 
 
 def passive(water=None, net_buoyancy_n=0.0, quat=(1, 0, 0, 0), depth_m=3.0):

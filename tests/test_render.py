@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from aqua_sim import ENVIRONMENTS_DIR, render
+from aqua_sim import ENVIRONMENTS_DIR
 from aqua_sim.conditions import (
     CLEAR_RADIUS_M,
     FLOOR_OBJECT_MAX_HEIGHT_M,
@@ -27,11 +27,13 @@ from aqua_sim.conditions import (
     RobotLook,
     load_conditions,
 )
-from aqua_sim.gestures import load_gestures
-from aqua_sim.optics import srgb_to_linear
-from aqua_sim.render import ClipRenderer, plan_camera
-from aqua_sim.scene import compose_scene, make_texture
-from aqua_sim.simulate import simulate_gesture
+from aqua_sim.render import gl
+from aqua_sim.render.camera import plan_camera
+from aqua_sim.render.optics import srgb_to_linear
+from aqua_sim.render.renderer import ClipRenderer
+from aqua_sim.render.scene import compose_scene, make_texture
+from aqua_sim.sim.gestures import load_gestures
+from aqua_sim.sim.simulate import simulate_gesture
 
 FILES = sorted(ENVIRONMENTS_DIR.glob("*.yaml"))
 CONDITIONS = load_conditions()
@@ -74,8 +76,21 @@ def _in_view(frame) -> bool:
 
 
 def test_gl_backend_is_chosen_and_exported():
-    assert render.GL_BACKEND in ("egl", "osmesa", "glfw")
-    assert os.environ["MUJOCO_GL"] == render.GL_BACKEND
+    backend = gl.ensure_backend()
+    assert backend in gl.BACKENDS
+    assert os.environ["MUJOCO_GL"] == backend
+
+
+def test_importing_the_renderer_probes_no_gl_back_end():
+    """The back end is chosen when a renderer first needs it, not as a side effect of import."""
+    code = (
+        "import os, aqua_sim.render.renderer, aqua_sim.dataset.generate\n"
+        "print(os.environ.get('MUJOCO_GL', '-'))"
+    )
+    env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "-"
 
 
 @pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
@@ -181,7 +196,8 @@ def test_missing_gl_gives_an_error_naming_the_debian_packages():
     code = (
         "import numpy as np\n"
         "from aqua_sim.conditions import load_conditions\n"
-        "from aqua_sim.render import ClipRenderer, GLUnavailableError\n"
+        "from aqua_sim.render.gl import GLUnavailableError\n"
+        "from aqua_sim.render.renderer import ClipRenderer\n"
         "c = load_conditions()['pool_training_tank']\n"
         "try:\n"
         "    ClipRenderer(c, 32, 24, scene_rng=np.random.default_rng(0))\n"
@@ -197,17 +213,17 @@ def test_missing_gl_gives_an_error_naming_the_debian_packages():
 
 _RENDER_IN_SUBPROCESS = (
     "import hashlib, numpy as np\n"
-    "from aqua_sim import render\n"
+    "from aqua_sim.render import gl, renderer as render\n"
     "from aqua_sim.conditions import load_conditions\n"
-    "from aqua_sim.gestures import load_gestures\n"
-    "from aqua_sim.simulate import simulate_gesture\n"
+    "from aqua_sim.sim.gestures import load_gestures\n"
+    "from aqua_sim.sim.simulate import simulate_gesture\n"
     "c = load_conditions()['pool_outdoor_sunny']\n"
     "t = simulate_gesture(load_gestures()['yes'], rng=np.random.default_rng(0), water=c.water,\n"
     "                     fps=4.0, start_pos_m=c.start_pos_m)\n"
     "with render.ClipRenderer(c, 64, 48, scene_rng=np.random.default_rng(0)) as r:\n"
     "    frames = list(r.render_clip(t, np.random.default_rng(0)))[:3]\n"
     "digest = hashlib.sha256(b''.join(f.rgb.tobytes() for f in frames)).hexdigest()\n"
-    "print(render.GL_BACKEND, digest, int(np.isfinite(frames[0].bbox_xyxy).all()),\n"
+    "print(gl.ensure_backend(), digest, int(np.isfinite(frames[0].bbox_xyxy).all()),\n"
     "      float(frames[0].rgb.std()))\n"
 )
 

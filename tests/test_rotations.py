@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from aqua_sim import rotations
+from aqua_sim.sim import rotations
 
 
 def test_euler_matches_axis_rotations():

@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from aqua_sim import video
+from aqua_sim.dataset import video
 
 
 def _frames(n=23, h=48, w=64, seed=0):
@@ -124,7 +124,7 @@ def test_empty_video_is_refused(tmp_path):
 _ENCODE_WITH_DIRTY_HEAP = """
 import ctypes, sys
 import numpy as np
-from aqua_sim import video
+from aqua_sim.dataset import video
 libc = ctypes.CDLL("libc.so.6")
 libc.malloc.restype = ctypes.c_void_p
 blocks = []

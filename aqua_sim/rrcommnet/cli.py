@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 from typing import NamedTuple
 
-from aqua_sim.dataset_cli import comma_list
+from aqua_sim.dataset.cli import comma_list
 
 
 class VariantInputs(NamedTuple):
@@ -539,7 +539,7 @@ def _ensemble(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from aqua_sim.dataset_files import write_json, write_text
+    from aqua_sim.io import write_json, write_text
     from aqua_sim.rrcommnet import compare
 
     try:

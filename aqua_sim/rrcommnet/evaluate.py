@@ -28,7 +28,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader
 
-from aqua_sim.dataset_files import atomic_open, write_text
+from aqua_sim.io import atomic_open, write_text
 from aqua_sim.rrcommnet import data as rdata
 from aqua_sim.rrcommnet import runtime
 from aqua_sim.rrcommnet.model import RRCommNet

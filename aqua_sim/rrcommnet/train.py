@@ -30,7 +30,7 @@ import torch.nn.functional as F
 from torch.utils.data import DataLoader
 from tqdm import tqdm
 
-from aqua_sim.dataset_files import atomic_open, write_text
+from aqua_sim.io import atomic_open, write_text
 from aqua_sim.rrcommnet import data as rdata
 from aqua_sim.rrcommnet import runtime
 from aqua_sim.rrcommnet.model import (

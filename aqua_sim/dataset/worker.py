@@ -17,9 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from aqua_sim import dataset_files as files
-from aqua_sim import video
-from aqua_sim.dataset_plan import ClipJob, clip_generators, jsonable
+from aqua_sim.dataset import files, video
+from aqua_sim.dataset.plan import ClipJob, clip_generators, jsonable
 
 STAGES = ("simulation", "rendering", "image_formation", "encoding", "writing")
 # Fault injection for tests of failure handling: clip ids (comma-separated) that fail on purpose.
@@ -53,7 +52,7 @@ def truncate(traj, max_frames: int):
 
 def make_renderer(condition, *, width: int, height: int, layers: Sequence[str], seed: int):
     """The condition's renderer; its scene (objects, textures) comes from the scene seed only."""
-    from aqua_sim.render import ClipRenderer  # imports MuJoCo with the GL back end chosen
+    from aqua_sim.render.renderer import ClipRenderer  # imports MuJoCo with the GL back end chosen
 
     scene_rng = np.random.default_rng(np.random.SeedSequence(seed))
     return ClipRenderer(
@@ -75,7 +74,7 @@ def render_clip(
 ) -> ClipOutput:
     """Simulate, render and write one clip; its files appear only once each is complete."""
     from aqua_sim.conditions import ROBOT_COLOURS
-    from aqua_sim.simulate import simulate_gesture
+    from aqua_sim.sim.simulate import simulate_gesture
 
     timings = dict.fromkeys(STAGES, 0.0)
     # 1. Randomness: two streams from the clip's seed alone. The shell's colour is set for every

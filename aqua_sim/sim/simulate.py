@@ -16,13 +16,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from aqua_sim import gestures as gestures_mod
-from aqua_sim import hydro, robot, rotations
 from aqua_sim.config import dataclass_from_fields, load_yaml
-from aqua_sim.control import AttitudeController, AttitudeGains, DepthController, DepthGains
-from aqua_sim.gestures import Gesture, Schedule, Variation
-from aqua_sim.thrust import Allocator, FlipperBank, FlipperParams
-from aqua_sim.trajectory import SegmentRecord, Trajectory
+from aqua_sim.sim import gestures as gestures_mod
+from aqua_sim.sim import hydro, robot, rotations
+from aqua_sim.sim.control import AttitudeController, AttitudeGains, DepthController, DepthGains
+from aqua_sim.sim.gestures import Gesture, Schedule, Variation
+from aqua_sim.sim.thrust import Allocator, FlipperBank, FlipperParams
+from aqua_sim.sim.trajectory import SegmentRecord, Trajectory
 
 MAX_FPS = 240.0
 

@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from aqua_sim import rotations
+from aqua_sim.sim import rotations
 
 
 @dataclasses.dataclass(frozen=True)

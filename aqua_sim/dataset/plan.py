@@ -17,12 +17,11 @@ from pathlib import Path
 
 import numpy as np
 
-from aqua_sim import __version__, video
-from aqua_sim import dataset_files as files
-from aqua_sim.dataset_files import DatasetError
+from aqua_sim import __version__
+from aqua_sim.dataset import format as fmt
+from aqua_sim.dataset import video
+from aqua_sim.dataset.format import FORMAT_VERSION, LAYERS, DatasetError
 
-FORMAT_VERSION = 1
-LAYERS = ("depth", "mask")
 DEFAULT_SIZE = (320, 256)  # width, height: the paper's input
 DEFAULT_FPS = 30.0
 MAX_SIDE_PX = 4096
@@ -111,12 +110,12 @@ def plan_jobs(
     robot_colour = check_robot_colour(robot_colour)
     jobs = []
     for gesture in gestures:
-        folder = files.class_folder(gesture.index, gesture.label, num_classes)
+        folder = fmt.class_folder(gesture.index, gesture.label, num_classes)
         for condition in conditions:
-            if condition.split not in files.SPLITS:
+            if condition.split not in fmt.SPLITS:
                 raise DatasetError(
                     f"condition {condition.id}: split {condition.split!r} "
-                    f"is not one of {', '.join(files.SPLITS)}"
+                    f"is not one of {', '.join(fmt.SPLITS)}"
                 )
             for k in range(instances):
                 jobs.append(
@@ -196,7 +195,7 @@ def check_int(name: str, value, minimum: int, maximum: int) -> int:
 def resolve_inputs(gestures, conditions, random_conditions: int, seed: int):
     """All messages (class list), and the messages and conditions selected for this run."""
     from aqua_sim.conditions import load_conditions, resolve_conditions, sample_conditions
-    from aqua_sim.gestures import load_gestures, resolve_gestures
+    from aqua_sim.sim.gestures import load_gestures, resolve_gestures
 
     all_gestures = load_gestures()
     try:
@@ -285,7 +284,7 @@ def resolved_config(
 
 def dataset_description(all_gestures, jobs: list[ClipJob], conditions, config: dict) -> dict:
     splits = {}
-    for split in files.SPLITS:
+    for split in fmt.SPLITS:
         ids = [c.id for c in conditions if c.split == split]
         splits[split] = {"conditions": ids, "clips": sum(j.split == split for j in jobs)}
     return {

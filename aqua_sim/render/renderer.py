@@ -1,15 +1,5 @@
-"""Off-screen rendering of one condition: the GL back end, the listener camera, and the clip
-renderer that replays a trajectory and applies the underwater image formation.
-
-GL: ``MUJOCO_GL`` is chosen when this module is imported, before it imports MuJoCo: an explicit
-``MUJOCO_GL=egl|osmesa`` is kept; otherwise EGL is tried, then OSMesa, each in a short-lived
-subprocess (so this process makes no GL context), and the choice is written to the environment,
-where worker processes started with spawn inherit it without probing again. The GL context
-itself is made per ``ClipRenderer`` from the chosen back end's class, so the choice holds even
-if another module imported MuJoCo first. Workers must be started with spawn (or forkserver):
-a process forked from one that holds a GL context hangs. Call ``limit_render_threads(1)`` in each
-worker before its first renderer: Mesa's llvmpipe otherwise spreads one renderer over ~1.5
-cores.
+"""The clip renderer: replays a trajectory in one condition's scene, seen by the listener
+camera, and applies the underwater image formation.
 
 Per frame: one GL pass gives RGB and depth together; the robot's box comes from projecting its
 geometry (checked against the depth buffer for occlusion); the segmentation mask costs a second,
@@ -18,236 +8,23 @@ cheap robot-only pass and is made only when asked for.
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-
-_GL_PACKAGES = {
-    "egl": "libegl1 libegl-mesa0 libopengl0 libgl1-mesa-dri",
-    "osmesa": "libosmesa6",
-}
-_PROBE = "from mujoco.{0} import GLContext\nc = GLContext(8, 8)\nc.make_current()\nc.free()\n"
-_probe_errors: dict[str, str] = {}
-
-
-def select_gl_backend() -> str | None:
-    """Chooses MUJOCO_GL (EGL first, OSMesa fallback) and exports it; None if neither works."""
-    chosen = os.environ.get("MUJOCO_GL", "").strip().lower()
-    if chosen in ("egl", "osmesa", "glfw"):
-        return chosen
-    for backend in ("egl", "osmesa"):
-        env = dict(os.environ, MUJOCO_GL=backend, PYOPENGL_PLATFORM=backend)
-        try:
-            probe = subprocess.run(
-                [sys.executable, "-c", _PROBE.format(backend)],
-                env=env, capture_output=True, text=True, timeout=120,
-            )  # fmt: skip
-        except (OSError, subprocess.TimeoutExpired) as exc:
-            _probe_errors[backend] = str(exc)
-            continue
-        if probe.returncode == 0:
-            os.environ["MUJOCO_GL"] = backend
-            os.environ.setdefault("PYOPENGL_PLATFORM", backend)
-            return backend
-        lines = probe.stderr.strip().splitlines()
-        _probe_errors[backend] = lines[-1] if lines else f"exit status {probe.returncode}"
-    return None
-
-
-GL_BACKEND = select_gl_backend()
-
-# ruff: noqa: E402  (MuJoCo must be imported after MUJOCO_GL is chosen)
 import dataclasses
 import math
 import time
 from collections.abc import Iterator
 
-import cv2
 import mujoco
 import numpy as np
 
-from aqua_sim.conditions import CAMERA_DISTANCE_LIMITS_M, CameraSpec, Condition
-from aqua_sim.optics import ImageFormation, MarineSnow, PinholeCamera, WaterOptics
-from aqua_sim.robot import AQUA_XML
-from aqua_sim.scene import ROBOT_GEOM_GROUP, ArenaScene, compose_scene
-from aqua_sim.trajectory import Trajectory
+from aqua_sim.conditions import Condition
+from aqua_sim.render import gl
+from aqua_sim.render.camera import CameraPath, plan_camera
+from aqua_sim.render.optics import ImageFormation, MarineSnow, PinholeCamera, WaterOptics
+from aqua_sim.render.scene import ROBOT_GEOM_GROUP, ArenaScene, compose_scene
+from aqua_sim.sim.robot import AQUA_XML
+from aqua_sim.sim.trajectory import Trajectory
 
 LAYERS = frozenset({"depth", "mask"})
-_contexts_made = 0
-
-
-class GLUnavailableError(RuntimeError):
-    """No OpenGL back end works in this process."""
-
-
-def gl_unavailable_message(backend: str | None, error: str = "") -> str:
-    tried = "; ".join(f"{b}: {e}" for b, e in _probe_errors.items()) or error
-    return (
-        f"no working OpenGL for MuJoCo's off-screen renderer (MUJOCO_GL={backend or 'unset'}"
-        f"{'; ' + tried if tried else ''}). Install the system libraries, e.g. on Debian:\n"
-        f"  EGL (preferred):  apt-get install {_GL_PACKAGES['egl']}\n"
-        f"  OSMesa fallback:  apt-get install {_GL_PACKAGES['osmesa']}\n"
-        "then run again (or set MUJOCO_GL=egl / MUJOCO_GL=osmesa explicitly)."
-    )
-
-
-def limit_render_threads(threads: int) -> None:
-    """Caps this process's render threads: Mesa llvmpipe (LP_NUM_THREADS, read when the first GL
-    context is made, so call this before the first ClipRenderer) and OpenCV, whose thread pool
-    only adds overhead on images this small. Dataset workers call it with 1."""
-    if _contexts_made and os.environ.get("LP_NUM_THREADS") != str(int(threads)):
-        raise RuntimeError("limit_render_threads() must be called before the first ClipRenderer")
-    os.environ["LP_NUM_THREADS"] = str(int(threads))
-    cv2.setNumThreads(int(threads))
-
-
-def _make_gl_context(width: int, height: int):
-    global _contexts_made
-    threads = os.environ.get("LP_NUM_THREADS", "")
-    if threads.isdigit() and int(threads) > 0:  # a capped worker: cap OpenCV's pool the same
-        cv2.setNumThreads(int(threads))
-    backend = os.environ.get("MUJOCO_GL", GL_BACKEND or "").strip().lower()
-    try:
-        if backend == "egl":
-            from mujoco.egl import GLContext
-        elif backend == "osmesa":
-            from mujoco.osmesa import GLContext
-        elif backend == "glfw":
-            from mujoco.glfw import GLContext
-        else:
-            raise GLUnavailableError(gl_unavailable_message(GL_BACKEND))
-        context = GLContext(width, height)
-        context.make_current()
-    except GLUnavailableError:
-        raise
-    except Exception as exc:  # ImportError, OSError, EGL errors: all mean "no GL here"
-        raise GLUnavailableError(gl_unavailable_message(backend, repr(exc))) from exc
-    _contexts_made += 1
-    return context
-
-
-# ------------------------------------------------------------------ the listener camera
-
-
-def _look_at(eye: np.ndarray, target: np.ndarray, roll_rad: float) -> np.ndarray:
-    """Camera-to-world rotation (columns: right, up, backward), MuJoCo's camera convention."""
-    forward = target - eye
-    forward /= np.linalg.norm(forward)
-    right = np.cross(forward, [0.0, 0.0, 1.0])
-    if np.linalg.norm(right) < 1e-6:  # looking straight up or down
-        right = np.array([1.0, 0.0, 0.0])
-    right /= np.linalg.norm(right)
-    up = np.cross(right, forward)
-    c, s = math.cos(roll_rad), math.sin(roll_rad)
-    right, up = c * right + s * up, -s * right + c * up
-    return np.stack([right, up, -forward], axis=1)
-
-
-def _smooth(x: np.ndarray, dt_s: float, tau_s: float) -> np.ndarray:
-    """Causal first-order low-pass of a (N, 3) track, starting on its first sample."""
-    alpha = 1.0 - math.exp(-dt_s / tau_s)
-    out = np.empty_like(x)
-    out[0] = x[0]
-    for k in range(1, len(x)):
-        out[k] = out[k - 1] + alpha * (x[k] - out[k - 1])
-    return out
-
-
-def _wobble(rng: np.random.Generator, t: np.ndarray, amplitude: float, f_lo: float, f_hi: float):
-    """A sum of two sinusoids of random frequency (Hz) and phase, peak about ``amplitude``."""
-    out = np.zeros_like(t)
-    for _ in range(2):
-        f, phase = rng.uniform(f_lo, f_hi), rng.uniform(0, 2 * np.pi)
-        out += 0.5 * amplitude * np.sin(2 * np.pi * f * t + phase)
-    return out
-
-
-#: Azimuth offset from the speaker's heading and elevation ranges (degrees) per viewpoint.
-_VIEWS = {
-    "head_on": ((-20.0, 20.0), (-8.0, 15.0)),
-    "side": ((70.0, 110.0), (-8.0, 15.0)),
-    "oblique": ((30.0, 60.0), (10.0, 35.0)),
-    "behind": ((155.0, 205.0), (-5.0, 15.0)),
-    "above": ((-180.0, 180.0), (45.0, 75.0)),
-}
-_AIM_TAU_S = 0.35  # the listener's gaze follows the speaker with this lag
-_STATION_TAU_S = 2.5  # and its station-keeping follows more slowly
-
-
-@dataclasses.dataclass(frozen=True)
-class CameraPath:
-    viewpoint: str
-    distance_m: float
-    pos_m: np.ndarray  # (N, 3) world
-    rot: np.ndarray  # (N, 3, 3) camera to world, columns right, up, backward
-    quat: np.ndarray  # (N, 4) (w, x, y, z) of ``rot``
-
-
-def plan_camera(
-    cam: CameraSpec,
-    speaker_pos_m: np.ndarray,
-    speaker_quat: np.ndarray,
-    fps: float,
-    z_limits_m: tuple[float, float],
-    rng: np.random.Generator,
-    xy_limits_m: tuple[float, float] = (np.inf, np.inf),
-) -> CameraPath:
-    """Where the listener hovers and looks, every frame: at a distance and viewpoint drawn from
-    ``cam``, station-keeping on a smoothed track of the speaker with slow drift and bob, and
-    aiming at a faster-smoothed track so the speaker stays in frame. The camera stays within
-    ``z_limits_m`` (lowest, highest) and within +-``xy_limits_m`` (pool walls)."""
-    n = len(speaker_pos_m)
-    t = np.arange(n) / fps
-    distance = float(rng.uniform(*cam.distance_m))
-    view = cam.viewpoints[int(rng.integers(len(cam.viewpoints)))]
-    (az_lo, az_hi), (el_lo, el_hi) = _VIEWS[view]
-    az = math.radians(rng.uniform(az_lo, az_hi)) * (1 if rng.random() < 0.5 else -1)
-    el = math.radians(rng.uniform(el_lo, el_hi))
-    z0 = speaker_pos_m[0, 2]
-    lo, hi = z_limits_m
-    el_min = math.asin(float(np.clip((lo - z0) / distance, -1, 1)))
-    el_max = math.asin(float(np.clip((hi - z0) / distance, -1, 1)))
-    el = float(np.clip(el, el_min, el_max))
-    w, x, y, z = speaker_quat[0]
-    heading = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    yaw = heading + az
-    offset = distance * np.array(
-        [math.cos(el) * math.cos(yaw), math.cos(el) * math.sin(yaw), math.sin(el)]
-    )
-    station = _smooth(speaker_pos_m, 1 / fps, _STATION_TAU_S)
-    aim = _smooth(speaker_pos_m, 1 / fps, _AIM_TAU_S)
-    pos = station + offset
-    for axis in range(3):
-        pos[:, axis] += _wobble(rng, t, cam.drift_m, 0.03, 0.15)
-    pos[:, 2] += _wobble(rng, t, cam.bob_m, 0.2, 0.5)
-    # Back off if the speaker swims at the camera, close in if it swims away; stay in the water
-    # column (and inside pool walls).
-    rel = pos - speaker_pos_m
-    rng_m = np.linalg.norm(rel, axis=1, keepdims=True)
-    pos = speaker_pos_m + rel / rng_m * np.clip(rng_m, *CAMERA_DISTANCE_LIMITS_M)
-    pos[:, 2] = np.clip(pos[:, 2], lo, hi)
-    pos[:, :2] = np.clip(pos[:, :2], -np.asarray(xy_limits_m), np.asarray(xy_limits_m))
-    jitter = math.radians(cam.jitter_deg)
-    yaw_j, pitch_j, roll_j = (_wobble(rng, t, jitter, 0.2, 0.8) for _ in range(3))
-    rot = np.empty((n, 3, 3))
-    quat = np.empty((n, 4))
-    for k in range(n):
-        r = _look_at(pos[k], aim[k], roll_j[k])
-        cy, sy, cp, sp = (
-            math.cos(yaw_j[k]),
-            math.sin(yaw_j[k]),
-            math.cos(pitch_j[k]),
-            math.sin(pitch_j[k]),
-        )
-        wobble = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]]) @ np.array(
-            [[1, 0, 0], [0, cp, -sp], [0, sp, cp]]
-        )
-        rot[k] = r @ wobble
-        mujoco.mju_mat2Quat(quat[k], rot[k].ravel())
-    return CameraPath(view, distance, pos, rot, quat)
-
-
-# ------------------------------------------------------------------ the clip renderer
 
 
 @dataclasses.dataclass(frozen=True)
@@ -316,7 +93,7 @@ class ClipRenderer:
         self.scene: ArenaScene = compose_scene(condition, scene_rng, width, height)
         m = self.model = self.scene.model
         self.data = mujoco.MjData(m)
-        self._gl = _make_gl_context(width, height)
+        self._gl = gl.make_context(width, height)
         self._ctx = mujoco.MjrContext(m, mujoco.mjtFontScale.mjFONTSCALE_50)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx)
         self._ctx.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR  # reverse Z: 1 near, 0 far

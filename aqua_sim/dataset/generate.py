@@ -7,9 +7,9 @@ any moment loses at most the clips in flight. At the end the metadata and annota
 rewritten sorted by clip id, so their bytes do not depend on the order in which clips finished:
 an interrupted and resumed run gives byte for byte the dataset of an uninterrupted one.
 
-The plan and seeds are in :mod:`aqua_sim.dataset_plan`, one clip's recipe in
-:mod:`aqua_sim.dataset_worker`, the worker processes in :mod:`aqua_sim.dataset_pool`, the
-writers in :mod:`aqua_sim.dataset_files`.
+The plan and seeds are in :mod:`aqua_sim.dataset.plan`, one clip's recipe in
+:mod:`aqua_sim.dataset.worker`, the worker processes in :mod:`aqua_sim.dataset.pool`, the
+writers in :mod:`aqua_sim.dataset.files`.
 """
 
 from __future__ import annotations
@@ -25,33 +25,27 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from aqua_sim import dataset_files as files
-from aqua_sim import video
-from aqua_sim.dataset_plan import (  # noqa: F401 - re-exported: the dataset's public API
+from aqua_sim.dataset import files, video
+from aqua_sim.dataset import format as fmt
+from aqua_sim.dataset.format import DatasetError
+from aqua_sim.dataset.plan import (
     DEFAULT_FPS,
     DEFAULT_SIZE,
-    LAYERS,
     MAX_INSTANCES,
     MAX_RANDOM_CONDITIONS,
     ClipJob,
-    DatasetError,
     check_int,
     check_layers,
     check_robot_colour,
     check_size,
-    clip_generators,
-    clip_id,
-    clip_seed,
     dataset_description,
-    derive_seed,
-    drawn_robot_colour,
     plan_jobs,
     resolve_inputs,
     resolved_config,
-    scene_seed,
 )
-from aqua_sim.dataset_pool import Task, run_tasks
-from aqua_sim.dataset_worker import STAGES, ClipHandler, ClipSettings, paths_for
+from aqua_sim.dataset.pool import Task, run_tasks
+from aqua_sim.dataset.worker import STAGES, ClipHandler, ClipSettings, paths_for
+from aqua_sim.io import write_json, write_text
 
 # Stop scheduling when this many clips failed and none succeeded: the fault is systematic.
 _GIVE_UP_AFTER_FAILURES = 5
@@ -142,7 +136,7 @@ def default_workers() -> int:
 
 def _prepare_out_dir(out_dir: Path, description: dict, overwrite: bool) -> None:
     """Refuse an OUT made with another config (unless ``overwrite``); write dataset.json."""
-    existing = out_dir / files.DATASET_JSON
+    existing = out_dir / fmt.DATASET_JSON
     if existing.exists() and not overwrite:
         try:
             old = json.loads(existing.read_text(encoding="utf-8")).get("config")
@@ -164,7 +158,7 @@ def _prepare_out_dir(out_dir: Path, description: dict, overwrite: bool) -> None:
         others = [
             p.name
             for p in out_dir.iterdir()
-            if p.name != files.LOCK_FILE and not p.name.endswith(".tmp")
+            if p.name != fmt.LOCK_FILE and not p.name.endswith(".tmp")
         ]
         if others:
             raise DatasetError(
@@ -173,7 +167,7 @@ def _prepare_out_dir(out_dir: Path, description: dict, overwrite: bool) -> None:
                 "--overwrite (it removes only the generator's own files and folders)"
             )
     if overwrite:
-        for name in files.OWNED_ENTRIES:
+        for name in fmt.OWNED_ENTRIES:
             path = out_dir / name
             if path.is_dir() and not path.is_symlink():
                 shutil.rmtree(path)
@@ -181,19 +175,19 @@ def _prepare_out_dir(out_dir: Path, description: dict, overwrite: bool) -> None:
                 path.unlink()
     files.remove_stale_temporaries(out_dir)
     # The listing comes back only when every planned clip is in (``_finalize``).
-    (out_dir / files.CHECKSUMS).unlink(missing_ok=True)
-    files.write_json(existing, description)
+    (out_dir / fmt.CHECKSUMS).unlink(missing_ok=True)
+    write_json(existing, description)
     labels = [c["label"] for c in description["classes"]]
-    files.write_text(out_dir / files.CLASS_IND, files.class_index_text(labels))
+    write_text(out_dir / fmt.CLASS_IND, fmt.class_index_text(labels))
 
 
 def _finished_records(out_dir: Path, jobs: list[ClipJob], layers: bool) -> dict[str, dict]:
     """Records of clips already complete on disk; the metadata files are rewritten to them."""
     by_id = {j.clip_id: j for j in jobs}
     done: dict[str, dict] = {}
-    for split in files.SPLITS:
-        path = out_dir / split / files.METADATA
-        records, _ = files.read_records(path)
+    for split in fmt.SPLITS:
+        path = out_dir / split / fmt.METADATA
+        records, _ = fmt.read_records(path)
         keep = []
         for record in records:
             job = by_id.get(record["clip_id"])
@@ -206,7 +200,7 @@ def _finished_records(out_dir: Path, jobs: list[ClipJob], layers: bool) -> dict[
             keep.append(record)
             done[job.clip_id] = record
         if keep or path.exists() or any(j.split == split for j in jobs):
-            files.write_records(path, keep)
+            fmt.write_records(path, keep)
     return done
 
 
@@ -214,19 +208,17 @@ def _finalize(out_dir: Path, jobs: list[ClipJob], layers: bool) -> None:
     """Metadata and annotation lists, sorted by clip id, written atomically; then, if every
     planned clip is in, ``SHA256SUMS`` over all their files (so its presence means complete)."""
     finished = set()
-    for split in files.SPLITS:
+    for split in fmt.SPLITS:
         if not any(j.split == split for j in jobs):
             continue
-        path = out_dir / split / files.METADATA
-        records, _ = files.read_records(path)
-        files.write_records(path, records)
-        files.write_text(
-            out_dir / "annotations" / f"{split}.txt", files.annotation_lines(split, records)
-        )
+        path = out_dir / split / fmt.METADATA
+        records, _ = fmt.read_records(path)
+        fmt.write_records(path, records)
+        write_text(out_dir / "annotations" / f"{split}.txt", fmt.annotation_lines(split, records))
         finished.update(r["clip_id"] for r in records)
     if all(j.clip_id in finished for j in jobs):
         paths = [p for j in jobs for p in paths_for(out_dir, j, layers) if p is not None]
-        files.write_text(out_dir / files.CHECKSUMS, files.checksums_text(out_dir, paths))
+        write_text(out_dir / fmt.CHECKSUMS, files.checksums_text(out_dir, paths))
 
 
 def generate_dataset(
@@ -340,10 +332,10 @@ def _run(out_dir, todo, report, all_gestures, conditions, seed, settings, worker
         return
     # Choose the GL back end here, in a probe subprocess (this process makes no GL context):
     # the workers inherit MUJOCO_GL instead of probing each, and no GL fails before any spawn.
-    from aqua_sim import render
+    from aqua_sim.render import gl
 
-    if render.GL_BACKEND is None:
-        raise DatasetError(render.gl_unavailable_message(None))
+    if gl.ensure_backend() is None:
+        raise DatasetError(gl.gl_unavailable_message(None))
     by_id = {j.clip_id: j for j in todo}
     tasks = [
         Task(
@@ -382,7 +374,7 @@ def _run(out_dir, todo, report, all_gestures, conditions, seed, settings, worker
                         f"made {job.clip_id} on a second try: {result.retried_after} on the first",
                         file=sys.stderr,
                     )
-                files.append_record(out_dir / job.split / files.METADATA, result.value["record"])
+                fmt.append_record(out_dir / job.split / fmt.METADATA, result.value["record"])
                 report.made += 1
                 report.frames += result.value["frames"]
                 for stage, seconds in result.value["timings_s"].items():

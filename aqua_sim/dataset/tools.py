@@ -17,9 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from aqua_sim import dataset_files as files
-from aqua_sim import video
-from aqua_sim.dataset_plan import DatasetError
+from aqua_sim.dataset import files, video
+from aqua_sim.dataset import format as fmt
+from aqua_sim.dataset.format import DatasetError
+from aqua_sim.io import atomic_open, write_text
 
 _TRUTH_KEYS = (
     "t",
@@ -52,11 +53,11 @@ class ValidationReport:
 
 
 def _load_description(out_dir: Path) -> dict:
-    path = out_dir / files.DATASET_JSON
+    path = out_dir / fmt.DATASET_JSON
     if not out_dir.is_dir():
         raise DatasetError(f"{out_dir}: no such folder")
     if not path.is_file():
-        raise DatasetError(f"{out_dir}: no {files.DATASET_JSON}; not an aqua-sim dataset")
+        raise DatasetError(f"{out_dir}: no {fmt.DATASET_JSON}; not an aqua-sim dataset")
     try:
         return json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
@@ -71,24 +72,24 @@ def validate_dataset(out_dir: str | os.PathLike, *, decode: bool = True) -> Vali
     problem = report.problems.append
     labels = [c["label"] for c in description["classes"]]
     try:
-        if files.read_class_index(out_dir / files.CLASS_IND) != labels:
-            problem(f"{files.CLASS_IND} does not list the classes of {files.DATASET_JSON}")
+        if list(fmt.read_class_index(out_dir / fmt.CLASS_IND)) != list(labels):
+            problem(f"{fmt.CLASS_IND} does not list the classes of {fmt.DATASET_JSON}")
     except (OSError, ValueError) as exc:
-        problem(f"{files.CLASS_IND}: {exc}")
+        problem(f"{fmt.CLASS_IND}: {exc}")
     width, height, fps = description["width"], description["height"], description["fps"]
     layers = description.get("layers", [])
     for split, info in description["splits"].items():
         if info["clips"] == 0:
             continue
-        meta = out_dir / split / files.METADATA
-        records, bad = files.read_records(meta)
+        meta = out_dir / split / fmt.METADATA
+        records, bad = fmt.read_records(meta)
         if not meta.is_file():
-            problem(f"{split}/{files.METADATA} is missing")
+            problem(f"{split}/{fmt.METADATA} is missing")
         if bad:
-            problem(f"{split}/{files.METADATA}: {bad} unreadable line(s)")
+            problem(f"{split}/{fmt.METADATA}: {bad} unreadable line(s)")
         if len(records) != info["clips"]:
             problem(
-                f"{split}: {len(records)} of {info['clips']} clips in {files.METADATA} "
+                f"{split}: {len(records)} of {info['clips']} clips in {fmt.METADATA} "
                 "(incomplete run? rerun the same generate command)"
             )
         listed = set()
@@ -98,15 +99,15 @@ def validate_dataset(out_dir: str | os.PathLike, *, decode: bool = True) -> Vali
                 out_dir, split, record, labels, (width, height, fps), layers, decode, report
             )
         annotations = out_dir / "annotations" / f"{split}.txt"
-        expected = files.annotation_lines(split, records)
+        expected = fmt.annotation_lines(split, records)
         if not annotations.is_file():
             problem(f"annotations/{split}.txt is missing")
         elif annotations.read_text(encoding="utf-8") != expected:
-            problem(f"annotations/{split}.txt does not match {split}/{files.METADATA}")
+            problem(f"annotations/{split}.txt does not match {split}/{fmt.METADATA}")
         for mp4 in sorted((out_dir / split).glob("*/*.mp4")):
             name = mp4.relative_to(out_dir / split).as_posix()
             if name not in listed:
-                problem(f"{split}/{name} is not in {files.METADATA} (left by an interrupted run?)")
+                problem(f"{split}/{name} is not in {fmt.METADATA} (left by an interrupted run?)")
     _check_checksums(out_dir, report)
     leftovers = [p for p in out_dir.rglob(".*.tmp")]
     if leftovers:
@@ -119,17 +120,17 @@ def validate_dataset(out_dir: str | os.PathLike, *, decode: bool = True) -> Vali
 
 def _check_checksums(out_dir: Path, report: ValidationReport) -> None:
     """Every clip file against ``SHA256SUMS``: changed, missing and unlisted files."""
-    path = out_dir / files.CHECKSUMS
+    path = out_dir / fmt.CHECKSUMS
     if not path.is_file():
         report.warnings.append(
-            f"no {files.CHECKSUMS}: the run that made this dataset did not finish, or predates "
+            f"no {fmt.CHECKSUMS}: the run that made this dataset did not finish, or predates "
             "it; rerun the same generate command to finish it and write the listing"
         )
         return
     try:
         listed = files.read_checksums(path)
     except (OSError, ValueError) as exc:
-        report.problems.append(f"{files.CHECKSUMS}: {exc}")
+        report.problems.append(f"{fmt.CHECKSUMS}: {exc}")
         return
     on_disk = {
         p.relative_to(out_dir).as_posix()
@@ -138,13 +139,13 @@ def _check_checksums(out_dir: Path, report: ValidationReport) -> None:
     }
     for name, digest in sorted(listed.items()):
         if name not in on_disk:
-            report.problems.append(f"{name}: listed in {files.CHECKSUMS} but missing")
+            report.problems.append(f"{name}: listed in {fmt.CHECKSUMS} but missing")
         elif files.file_sha256(out_dir / name) != digest:
             report.problems.append(
-                f"{name}: its SHA-256 differs from {files.CHECKSUMS} (changed since generated)"
+                f"{name}: its SHA-256 differs from {fmt.CHECKSUMS} (changed since generated)"
             )
     for name in sorted(on_disk - listed.keys()):
-        report.problems.append(f"{name}: not listed in {files.CHECKSUMS}")
+        report.problems.append(f"{name}: not listed in {fmt.CHECKSUMS}")
     report.checksummed = len(listed)
 
 
@@ -160,7 +161,7 @@ def _check_clip(out_dir, split, record, labels, geometry, layers, decode, report
     ):
         problem(f"{name}: label {label!r} / label_id {label_id!r} disagree with classInd.txt")
     else:
-        folder = files.class_folder(label_id + 1, label, len(labels))
+        folder = fmt.class_folder(label_id + 1, label, len(labels))
         if not record["file_name"].startswith(folder + "/"):
             problem(f"{name}: not in the class folder {folder}")
     if record.get("split") != split:
@@ -250,7 +251,7 @@ def export_frames(
     for split, info in description["splits"].items():
         if info["clips"] == 0:
             continue
-        records, _ = files.read_records(out_dir / split / files.METADATA)
+        records, _ = fmt.read_records(out_dir / split / fmt.METADATA)
         lines = []
         for record in sorted(records, key=lambda r: r["clip_id"]):
             clip_dir = frames_dir / record["clip_id"]
@@ -273,8 +274,8 @@ def export_frames(
             lines.append(f"{record['clip_id']} {record['frames']} {record['label_id']}\n")
             total += 1
         for name in SPLIT_FILES[split]:
-            files.write_text(dest / "settings" / "rrcomm" / name, "".join(lines))
-    shutil.copyfile(out_dir / files.CLASS_IND, dest / files.CLASS_IND)
+            write_text(dest / "settings" / "rrcomm" / name, "".join(lines))
+    shutil.copyfile(out_dir / fmt.CLASS_IND, dest / fmt.CLASS_IND)
     return exported, total
 
 
@@ -320,7 +321,7 @@ def write_png(path: Path, rgb: np.ndarray) -> None:
     ok, png = cv2.imencode(".png", rgb[..., ::-1])
     if not ok:
         raise RuntimeError("OpenCV could not encode the contact sheet")
-    with files.atomic_open(path, "wb") as f:
+    with atomic_open(path, "wb") as f:
         f.write(png.tobytes())
 
 
@@ -336,8 +337,8 @@ def preview_clip(
     robot_colour: str = "condition",
 ) -> dict[str, Path]:
     """Render one clip exactly as ``generate`` would (same seeds) and its contact sheet."""
-    from aqua_sim.dataset_plan import check_int, check_size, plan_jobs, resolve_inputs
-    from aqua_sim.dataset_worker import make_renderer, render_clip
+    from aqua_sim.dataset.plan import check_int, check_size, plan_jobs, resolve_inputs
+    from aqua_sim.dataset.worker import make_renderer, render_clip
 
     width, height = check_size(size)
     seed = check_int("seed", seed, 0, 2**63 - 1)

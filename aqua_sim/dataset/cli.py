@@ -32,7 +32,8 @@ def comma_list(text: str) -> list[str]:
 
 
 def _size(text: str) -> tuple[int, int]:
-    from aqua_sim.dataset_plan import DatasetError, check_size
+    from aqua_sim.dataset.format import DatasetError
+    from aqua_sim.dataset.plan import check_size
 
     parts = text.lower().replace("*", "x").split("x")
     try:
@@ -46,7 +47,7 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def _fps(text: str) -> float:
-    from aqua_sim.video import MAX_FPS
+    from aqua_sim.dataset.video import MAX_FPS
 
     try:
         value = float(text)
@@ -71,7 +72,8 @@ def _int_in(lo: int, hi: int):
 
 
 def _robot_colour(text: str) -> str:
-    from aqua_sim.dataset_plan import DatasetError, check_robot_colour
+    from aqua_sim.dataset.format import DatasetError
+    from aqua_sim.dataset.plan import check_robot_colour
 
     try:
         return check_robot_colour(text)
@@ -80,7 +82,7 @@ def _robot_colour(text: str) -> str:
 
 
 def _layers(text: str) -> list[str]:
-    from aqua_sim.dataset_plan import LAYERS
+    from aqua_sim.dataset.format import LAYERS
 
     items = comma_list(text)
     unknown = [i for i in items if i not in LAYERS]
@@ -253,7 +255,8 @@ def _raise_interrupt(signum, frame):
 
 def run_generate(args: argparse.Namespace) -> int:
     from aqua_sim.config import ConfigError
-    from aqua_sim.dataset import DatasetError, generate_dataset
+    from aqua_sim.dataset.format import DatasetError
+    from aqua_sim.dataset.generate import generate_dataset
 
     signal.signal(signal.SIGTERM, _raise_interrupt)  # `kill` stops as cleanly as Ctrl-C
     try:
@@ -288,7 +291,7 @@ def run_list(args: argparse.Namespace) -> int:
 
     from aqua_sim.conditions import load_conditions
     from aqua_sim.config import ConfigError
-    from aqua_sim.gestures import load_gestures
+    from aqua_sim.sim.gestures import load_gestures
 
     try:
         gestures, conditions = load_gestures(), load_conditions()
@@ -333,8 +336,8 @@ def run_list(args: argparse.Namespace) -> int:
 
 def run_preview(args: argparse.Namespace) -> int:
     from aqua_sim.config import ConfigError
-    from aqua_sim.dataset_plan import DatasetError
-    from aqua_sim.dataset_tools import preview_clip
+    from aqua_sim.dataset.format import DatasetError
+    from aqua_sim.dataset.tools import preview_clip
 
     try:
         paths = preview_clip(
@@ -355,8 +358,8 @@ def run_preview(args: argparse.Namespace) -> int:
 
 
 def run_validate(args: argparse.Namespace) -> int:
-    from aqua_sim.dataset_plan import DatasetError
-    from aqua_sim.dataset_tools import validate_dataset
+    from aqua_sim.dataset.format import DatasetError
+    from aqua_sim.dataset.tools import validate_dataset
 
     try:
         report = validate_dataset(args.out, decode=not args.quick)
@@ -375,8 +378,8 @@ def run_validate(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
-    from aqua_sim.dataset_plan import DatasetError
-    from aqua_sim.dataset_tools import export_frames
+    from aqua_sim.dataset.format import DatasetError
+    from aqua_sim.dataset.tools import export_frames
 
     try:
         made, total = export_frames(args.out, args.dest, quality=args.quality)

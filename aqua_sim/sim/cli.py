@@ -86,8 +86,8 @@ def gesture_summary(gesture, traj) -> dict:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from aqua_sim.gestures import load_gestures, resolve_gestures
-    from aqua_sim.simulate import simulate_gesture
+    from aqua_sim.sim.gestures import load_gestures, resolve_gestures
+    from aqua_sim.sim.simulate import simulate_gesture
 
     try:
         chosen = resolve_gestures(args.gestures, load_gestures())
@@ -130,7 +130,7 @@ def save_trajectory(path: str, traj) -> Path:
     """Write ``traj``'s ground truth and qpos to ``path`` (+ ``.npz``) whole or not at all."""
     import numpy as np
 
-    from aqua_sim.dataset_files import atomic_open
+    from aqua_sim.io import atomic_open
 
     dest = Path(path if path.endswith(".npz") else f"{path}.npz")
     with atomic_open(dest, "wb") as f:

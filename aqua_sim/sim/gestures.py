@@ -18,8 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from aqua_sim import DATA_FOLDERS_HINT, GESTURES_DIR, rotations
+from aqua_sim import DATA_FOLDERS_HINT, GESTURES_DIR
 from aqua_sim.config import ConfigError, Fields, load_yaml, select_by_id
+from aqua_sim.sim import rotations
 
 MESSAGE_TYPES = ("D", "I/C", "CC")  # directive, information/command, communication control
 AXES = ("roll", "pitch", "yaw")

@@ -15,7 +15,7 @@ import numpy as np
 import trimesh
 
 from aqua_sim import ASSETS_DIR
-from aqua_sim.hydro import GRAVITY_M_S2, DragParams, WaterParams
+from aqua_sim.sim.hydro import GRAVITY_M_S2, DragParams, WaterParams
 
 AQUA_DIR = ASSETS_DIR / "aqua"
 AQUA_XML = AQUA_DIR / "aqua.xml"

@@ -33,7 +33,7 @@ from aqua_sim.conditions import (
     Condition,
     ObjectSpec,
 )
-from aqua_sim.robot import AQUA_XML, HULL_BODY
+from aqua_sim.sim.robot import AQUA_XML, HULL_BODY
 
 ROBOT_PREFIX = "speaker/"
 CAMERA_NAME = "listener"

@@ -1,102 +1,31 @@
-"""The dataset's files: every writer of ``OUT/`` lives here, and every write is atomic.
-
-A file is written under a hidden temporary name in its destination folder, flushed to disk and
-renamed into place (``os.replace``), so a name that looks complete always holds a complete file;
-a killed run leaves at most ``.*.tmp`` files, which the next run deletes. Bytes are a pure
-function of the content (no time stamps, sorted records), so a resumed dataset is byte-for-byte
-the one an uninterrupted run makes.
-
-Layout (see README, "The dataset")::
-
-    OUT/dataset.json, classInd.txt
-    OUT/{train,test}/NN_CLASS/<clip>.mp4, OUT/{train,test}/metadata.jsonl
-    OUT/annotations/{train,test}.txt
-    OUT/ground_truth/<clip>.npz
-    OUT/layers/<clip>.npz          (only with --layers)
-    OUT/SHA256SUMS                 (once every planned clip is in: ``sha256sum -c`` checks it)
+"""The dataset's binary files and bookkeeping: deterministic ``.npz`` bytes, the depth and mask
+layers, ``SHA256SUMS``, the lock on ``OUT`` and JPEG frames. Bytes are a pure function of the
+content (no time stamps), so a resumed dataset is byte for byte the one an uninterrupted run
+makes. Names and records of the layout are in :mod:`aqua_sim.dataset.format`; every write goes
+through :mod:`aqua_sim.io`.
 """
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import io
-import json
 import os
 import zipfile
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 
-SPLITS = ("train", "test")
-DATASET_JSON = "dataset.json"
-CLASS_IND = "classInd.txt"
-METADATA = "metadata.jsonl"
-LOCK_FILE = ".generate.lock"
-CHECKSUMS = "SHA256SUMS"
-# Entries of OUT that the generator owns; ``--overwrite`` removes exactly these.
-OWNED_ENTRIES = (
-    DATASET_JSON,
-    CLASS_IND,
-    CHECKSUMS,
-    "train",
-    "test",
-    "annotations",
-    "ground_truth",
-    "layers",
+from aqua_sim.dataset.format import (
+    DEPTH_MAX_M,
+    DEPTH_UNIT_M,
+    LOCK_FILE,
+    OWNED_ENTRIES,
+    DatasetError,
 )
-DEPTH_UNIT_M = 0.001  # depth layer stored as uint16 millimetres
-DEPTH_MAX_M = 65.535  # 65535 mm: this far or farther, or no geometry (open water)
+from aqua_sim.io import write_bytes
+
 _ZIP_EPOCH = (1980, 1, 1, 0, 0, 0)  # fixed member time stamp: npz bytes depend on content only
-
-
-class DatasetError(ValueError):
-    """A request the generator refuses: bad arguments, or an OUT it must not touch."""
-
-
-# -- atomic writes ---------------------------------------------------------------------------
-
-
-def temporary_path(dest: Path) -> Path:
-    """Hidden sibling of ``dest`` for writing; ``*.tmp`` never matches a dataset file pattern."""
-    return dest.with_name(f".{dest.name}.{os.getpid()}.tmp")
-
-
-@contextlib.contextmanager
-def atomic_open(dest: str | os.PathLike, mode: str = "wb") -> Iterator:
-    """Open a temporary file that replaces ``dest`` when the block completes, or vanishes."""
-    dest = Path(dest)
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = temporary_path(dest)
-    try:
-        text_args = {} if "b" in mode else {"encoding": "utf-8", "newline": "\n"}
-        with open(tmp, mode, **text_args) as f:
-            yield f
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, dest)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def write_text(dest: str | os.PathLike, text: str) -> None:
-    with atomic_open(dest, "w") as f:
-        f.write(text)
-
-
-def write_json(dest: str | os.PathLike, obj) -> None:
-    write_text(dest, json.dumps(obj, indent=2, sort_keys=False, allow_nan=False) + "\n")
-
-
-def fsync_file(path: str | os.PathLike) -> None:
-    """Flush a file another library wrote (e.g. an MP4 by PyAV) before it is renamed."""
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 def remove_stale_temporaries(out_dir: Path) -> int:
@@ -169,9 +98,7 @@ def npz_bytes(arrays: dict[str, np.ndarray]) -> bytes:
 
 def write_npz(dest: str | os.PathLike, arrays: dict[str, np.ndarray]) -> None:
     """Write :func:`npz_bytes` of ``arrays`` to ``dest`` atomically."""
-    data = npz_bytes(arrays)
-    with atomic_open(dest, "wb") as f:
-        f.write(data)
+    write_bytes(dest, npz_bytes(arrays))
 
 
 def read_npz(path: str | os.PathLike) -> dict[str, np.ndarray]:
@@ -231,75 +158,6 @@ def decode_layers(path: str | os.PathLike) -> dict[str, np.ndarray]:
         bits = np.unpackbits(data["mask_bits"], count=int(np.prod(shape)))
         out["mask"] = bits.reshape(shape).astype(bool)
     return out
-
-
-# -- metadata records, annotation lists, class index ----------------------------------------
-
-
-def record_line(record: dict) -> str:
-    return json.dumps(record, allow_nan=False) + "\n"
-
-
-def append_record(path: Path, record: dict) -> None:
-    """Append one finished clip's line to ``metadata.jsonl`` and make it durable."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a", encoding="utf-8", newline="\n") as f:
-        f.write(record_line(record))
-        f.flush()
-        os.fsync(f.fileno())
-
-
-def read_records(path: Path) -> tuple[list[dict], int]:
-    """Records of a ``metadata.jsonl`` and how many lines were unreadable (a torn last line)."""
-    if not path.exists():
-        return [], 0
-    records, bad = [], 0
-    for line in path.read_text(encoding="utf-8").splitlines():
-        if not line.strip():
-            continue
-        try:
-            record = json.loads(line)
-        except json.JSONDecodeError:
-            bad += 1
-            continue
-        if isinstance(record, dict) and "clip_id" in record and "file_name" in record:
-            records.append(record)
-        else:
-            bad += 1
-    return records, bad
-
-
-def write_records(path: Path, records: Iterable[dict]) -> None:
-    """Rewrite ``metadata.jsonl`` atomically, one record per clip, sorted by clip id."""
-    unique = {r["clip_id"]: r for r in records}
-    write_text(path, "".join(record_line(unique[k]) for k in sorted(unique)))
-
-
-def annotation_lines(split: str, records: Iterable[dict]) -> str:
-    """``train/NN_CLASS/<clip>.mp4 <label_id>`` lines (mmaction2 / PyTorchVideo lists)."""
-    rows = sorted(records, key=lambda r: r["clip_id"])
-    return "".join(f"{split}/{r['file_name']} {r['label_id']}\n" for r in rows)
-
-
-def class_index_text(labels: list[str]) -> str:
-    """UCF101-style ``classInd.txt``: ``1 BATTERY_LOW`` ..., 1-based, in class order."""
-    return "".join(f"{i} {label}\n" for i, label in enumerate(labels, start=1))
-
-
-def read_class_index(path: Path) -> list[str]:
-    labels = []
-    for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
-        index, _, label = line.partition(" ")
-        if index != str(number) or not label:
-            raise ValueError(f"{path}: line {number} is {line!r}, expected '{number} LABEL'")
-        labels.append(label)
-    return labels
-
-
-def class_folder(class_index: int, label: str, num_classes: int) -> str:
-    """``NN_CLASS`` with NN zero-padded so that sorted folder order is class order."""
-    width = max(2, len(str(num_classes)))
-    return f"{class_index:0{width}d}_{label}"
 
 
 # -- exclusive use of OUT -------------------------------------------------------------------

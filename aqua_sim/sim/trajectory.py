@@ -12,7 +12,7 @@ import dataclasses
 
 import numpy as np
 
-from aqua_sim import rotations
+from aqua_sim.sim import rotations
 
 
 @dataclasses.dataclass(frozen=True)
