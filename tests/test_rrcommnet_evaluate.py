@@ -323,7 +323,7 @@ def test_models_evaluated_together_equal_each_alone(checkpoint, dataset_root, mo
         decoded.append(crop_px)
         return real_decode(path, indices, crop_px=crop_px)
 
-    monkeypatch.setattr(rdata, "decode_frames", counting_decode)
+    monkeypatch.setattr(rdata.clips, "decode_frames", counting_decode)
     models = [trained, other_size, trained]
     together = reval.evaluate_records(models, records, classes=classes, progress=False)
     # Each clip is decoded once per crop size, not once per model.
