@@ -13,7 +13,7 @@ GL_PACKAGES := libegl1 libegl-mesa0 libopengl0 libgl1-mesa-dri libosmesa6
 OUT ?= data
 WORKERS ?= 0
 
-.PHONY: setup system-deps dataset dataset-full test lint clean
+.PHONY: setup system-deps dataset dataset-full test test-fast lint clean
 
 system-deps:
 	@missing=""; for p in $(GL_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
@@ -42,6 +42,10 @@ dataset-full: setup
 
 test: setup
 	$(PY) -m pytest -q
+
+# The tests that neither render nor train (a minute or less): for the edit-test loop.
+test-fast: setup
+	$(PY) -m pytest -q -m "not slow"
 
 lint: setup
 	$(VENV)/bin/ruff check aqua_sim tests benchmarks docs generate.py

@@ -8,11 +8,23 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 import yaml
+
+#: Frames per second: the highest trajectory sampling and video rate aqua-sim makes.
+MAX_FPS = 240.0
+
+
+def check_fps(fps: Any) -> float:
+    """``fps`` as a float in (0, MAX_FPS]; ValueError naming the range otherwise."""
+    ok = isinstance(fps, numbers.Real) and not isinstance(fps, bool)
+    if not (ok and math.isfinite(fps) and 0.0 < fps <= MAX_FPS):
+        raise ValueError(f"fps must be in (0, {MAX_FPS:g}], got {fps!r}")
+    return float(fps)
 
 
 class ConfigError(ValueError):

@@ -24,6 +24,8 @@ from aqua_sim.dataset import format as fmt
 from aqua_sim.dataset.pool import Task, run_tasks
 from aqua_sim.io import atomic_open, write_text
 
+pytestmark = pytest.mark.slow
+
 REPO = Path(__file__).resolve().parent.parent
 
 

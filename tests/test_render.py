@@ -35,6 +35,8 @@ from aqua_sim.render.scene import compose_scene, make_texture
 from aqua_sim.sim.gestures import load_gestures
 from aqua_sim.sim.simulate import simulate_gesture
 
+pytestmark = pytest.mark.slow
+
 FILES = sorted(ENVIRONMENTS_DIR.glob("*.yaml"))
 CONDITIONS = load_conditions()
 GESTURES = load_gestures()

@@ -7,21 +7,16 @@ import json
 import numpy as np
 import pytest
 import torch
-from rrcommnet_fixtures import (
+from helpers import (
     TINY_LABELS,
     copy_dataset,
-    one_torch_thread,  # noqa: F401 - autouse fixture
-    tiny_dataset,
     water_cast,
 )
 from torch.utils.data import DataLoader
 
 from aqua_sim.rrcommnet import data as rdata
 
-
-@pytest.fixture(scope="module")
-def dataset_root(tmp_path_factory):
-    return tiny_dataset(tmp_path_factory)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def test_reader_matches_the_generated_files(dataset_root):

@@ -11,11 +11,9 @@ import matplotlib.image
 import numpy as np
 import pytest
 import torch
-from rrcommnet_fixtures import (
+from helpers import (
     TINY_LABELS,
     copy_dataset,
-    one_torch_thread,  # noqa: F401 - autouse fixture
-    tiny_dataset,
     water_cast,
 )
 
@@ -31,10 +29,7 @@ from aqua_sim.rrcommnet.train import (
     train,
 )
 
-
-@pytest.fixture(scope="module")
-def dataset_root(tmp_path_factory):
-    return tiny_dataset(tmp_path_factory)
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("one_torch_thread")]
 
 
 @pytest.fixture(scope="module")
@@ -422,7 +417,7 @@ def test_mcnemar_exact_p_is_the_doubled_binomial_tail():
     assert reval_compare.mcnemar_exact_p(0, 5) == pytest.approx(2 / 32)
     assert reval_compare.mcnemar_exact_p(6, 1) == pytest.approx(2 * (1 + 7) / 128)
     assert reval_compare.mcnemar_exact_p(3, 3) == 1.0  # an even split is capped at 1
-    # 29 against 17 disagreeing clips (RESULTS.md, 112 px against 64 px): p = 0.104
+    # 29 against 17 disagreeing clips: p = 0.104
     assert reval_compare.mcnemar_exact_p(29, 17) == pytest.approx(0.1038, abs=1e-4)
     with pytest.raises(ValueError, match="must be >= 0"):
         reval_compare.mcnemar_exact_p(-1, 2)

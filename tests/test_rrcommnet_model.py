@@ -6,7 +6,6 @@ import dataclasses
 
 import pytest
 import torch
-from rrcommnet_fixtures import one_torch_thread  # noqa: F401 - autouse fixture
 
 from aqua_sim.rrcommnet import cli as rcli
 from aqua_sim.rrcommnet import data as rdata
@@ -21,6 +20,8 @@ from aqua_sim.rrcommnet.model import (
     load_pretrained_backbone,
 )
 
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
 
 def _bottleneck_params(cin: int, inner: int, cout: int, cardinality: int, stride: int) -> int:
     convs = cin * inner + inner * (inner // cardinality) * 27 + inner * cout
@@ -30,7 +31,7 @@ def _bottleneck_params(cin: int, inner: int, cout: int, cardinality: int, stride
 
 
 def expected_parameters(c: RRCommNetConfig) -> int:
-    """Parameters of the architecture as the paper and issue describe it, counted by hand."""
+    """Parameters of the architecture as the paper describes it, counted by hand."""
     total = 3 * c.stem_channels * 7**3 + 2 * c.stem_channels  # conv1 7x7x7 + bn1
     cin = c.stem_channels
     for stage, blocks in enumerate(c.blocks_per_stage):
@@ -62,7 +63,7 @@ def test_full_rrcommnet_parameter_count():
     model = _meta_model(config)
     assert count_parameters(model) == expected_parameters(config)
     # 44.20 M backbone (ResNeXt-101 with the authors' 2048->256->512 last bottleneck) + 3.16 M
-    # head. The issue's "about 52 M" (51.8 M) matches keeping the full 2048-channel block and
+    # head. A quoted "about 52 M" (51.8 M) matches keeping the full 2048-channel block and
     # adding a 2048->512 linear map, which is not the authors' design.
     assert count_parameters(model) == 47_359_439
     assert count_parameters(model.head) == 3_163_151

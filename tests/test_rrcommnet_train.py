@@ -8,10 +8,6 @@ from pathlib import Path
 
 import pytest
 import torch
-from rrcommnet_fixtures import (
-    one_torch_thread,  # noqa: F401 - autouse fixture
-    tiny_dataset,
-)
 
 from aqua_sim.rrcommnet import data as rdata
 from aqua_sim.rrcommnet import runtime
@@ -19,12 +15,9 @@ from aqua_sim.rrcommnet import train as rtrain
 from aqua_sim.rrcommnet.model import build_rrcommnet, get_config
 from aqua_sim.rrcommnet.train import TrainOptions, load_checkpoint, model_from_checkpoint, train
 
+pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("one_torch_thread")]
+
 CPU = torch.device("cpu")
-
-
-@pytest.fixture(scope="module")
-def dataset_root(tmp_path_factory):
-    return tiny_dataset(tmp_path_factory)
 
 
 def _options(data, out, **overrides) -> TrainOptions:

@@ -7,10 +7,11 @@ conditions, the output folder); every refusal names the flag and the valid choic
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import signal
 import sys
+
+from aqua_sim.cli_args import comma_list
 
 _GENERATE_EPILOG = """\
 The dataset is resumable: rerun the same command after an interruption (Ctrl-C, a crash, a
@@ -21,14 +22,6 @@ bad arguments, 130 when interrupted, 141 when the reader of its output went away
 
 other commands: aqua-sim list | preview MESSAGE | validate OUT | export-frames OUT DEST
 """
-
-
-def comma_list(text: str) -> list[str]:
-    """An argparse type: "a, b,c" -> ["a", "b", "c"]; an empty list is refused."""
-    items = [t.strip() for t in text.split(",") if t.strip()]
-    if not items:
-        raise argparse.ArgumentTypeError("expected a comma-separated list of names")
-    return items
 
 
 def _size(text: str) -> tuple[int, int]:
@@ -47,15 +40,17 @@ def _size(text: str) -> tuple[int, int]:
 
 
 def _fps(text: str) -> float:
-    from aqua_sim.dataset.video import MAX_FPS
+    from aqua_sim.config import MAX_FPS, check_fps
 
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and 0.0 < value <= MAX_FPS):
-        raise argparse.ArgumentTypeError(f"{text}: frames per second must be in (0, {MAX_FPS:g}]")
-    return value
+    try:
+        return check_fps(value)
+    except ValueError:
+        msg = f"{text}: frames per second must be in (0, {MAX_FPS:g}]"
+        raise argparse.ArgumentTypeError(msg) from None
 
 
 def _int_in(lo: int, hi: int):

@@ -19,6 +19,8 @@ from pathlib import Path
 import av
 import numpy as np
 
+from aqua_sim.config import check_fps
+
 CODEC = "libx264"
 PIX_FMT = "yuv420p"
 # Chosen on a rendered 320 x 256 reef clip, whose sensor noise makes every frame costly (one
@@ -33,7 +35,6 @@ CONTAINER_OPTIONS = {"movflags": "+faststart", "fflags": "+bitexact"}
 # different bytes in processes with different heap contents); without it the output is a pure
 # function of the frames, at a small cost in bits for the same quality.
 X264_PARAMS = "mbtree=0"
-MAX_FPS = 240.0
 # BT.601 ("SMPTE 170M"), limited range: what decoders assume for untagged SD video, and tagged.
 _AVCOL_SMPTE170M = 6  # AVColorPrimaries / AVColorTransferCharacteristic / AVColorSpace
 _AVCOL_RANGE_MPEG = 1
@@ -52,8 +53,7 @@ def rgb_to_yuv420p(rgb: np.ndarray) -> np.ndarray:
 
 def frame_rate(fps: float) -> Fraction:
     """The exact rational rate for ``fps`` (30 -> 30/1, 29.97 -> 30000/1001, 12.5 -> 25/2)."""
-    if not (np.isfinite(fps) and 0.0 < fps <= MAX_FPS):
-        raise ValueError(f"fps={fps} must be in (0, {MAX_FPS:g}]")
+    fps = check_fps(fps)
     ntsc = round(fps * 1.001)
     if ntsc > 0 and abs(fps - ntsc / 1.001) < 5e-3 and abs(fps - ntsc) > 5e-3:
         return Fraction(ntsc * 1000, 1001)  # the NTSC family: 23.976, 29.97, 59.94

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 from typing import NamedTuple
 
-from aqua_sim.dataset.cli import comma_list
+from aqua_sim.cli_args import comma_list
 
 
 class VariantInputs(NamedTuple):
@@ -103,7 +103,7 @@ def _add_runtime_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="CPU: bfloat16 autocast where the CPU has native bfloat16 (x86 AVX-512 BF16 or "
         "AMX), 1.1-2.4x faster; off by default, because with torch 2.13's oneDNN it made training "
-        "diverge or crash on an AVX-512 BF16 EPYC (README); elsewhere float32 is used anyway. "
+        "diverge or crash on an AVX-512 BF16 AMD EPYC (Zen 4); elsewhere float32 is used anyway. "
         "CUDA always uses AMP",
     )
     precision.add_argument(

@@ -145,8 +145,8 @@ LEGACY_CONFIG_VALUES = {"mask_keep_one": False}
 
 
 # Named variants. The CPU variant keeps the ResNeXt design (stem, four stages, cardinality 32,
-# the BERT head) at a size that trains on a 2-core CPU in about an hour on 300 clips; see
-# BENCHMARKS.md ("RRCommNet trainer") for the measurements behind the choice.
+# the BERT head) at a size that trains on a 2-core CPU in about an hour on 300 clips; the
+# measurements behind the choice are in docs/training.md and BENCHMARKS.md.
 VARIANTS: dict[str, RRCommNetConfig] = {
     "rrcommnet": RRCommNetConfig(),
     "rrcommnet-skip": RRCommNetConfig(num_frames=32, frame_step=2),
@@ -163,10 +163,11 @@ VARIANTS: dict[str, RRCommNetConfig] = {
         frame_step=2,
         crop_px=64,
         # Trained from scratch, per-clip standardisation learns faster and transfers better to
-        # unseen water than the paper's fixed mean (RESULTS.md: 28.0 % against 18.7 %).
+        # unseen water than the paper's fixed mean (28.0 % against 18.7 % held-out accuracy
+        # when the two were compared early on, at equal steps).
         input_norm="clip",
         # 32 frames over the whole clip, not a 64-frame window of it: several messages share
-        # pieces that a window cannot tell apart (RESULTS.md, "Whole-clip sampling").
+        # pieces that a window cannot tell apart.
         temporal_sampling="whole",
     ),
     # For smoke runs and tests (seconds per epoch on a handful of clips): three stages, so the
@@ -285,7 +286,7 @@ class ResNeXt3DBackbone(nn.Module):
         oneDNN 3.12 (torch 2.13's) corrupts the heap in the bfloat16 weight gradient of this
         3-channel 7x7x7 convolution for some shapes (seen at 4 frames on an AVX-512 BF16 AMD
         EPYC): the process then aborts or hangs. So the stem runs in float32 whenever a
-        gradient may follow (its cost: BENCHMARKS.md, "bfloat16 on an AVX-512 BF16 EPYC").
+        gradient may follow (its cost is measured by benchmarks/bench_stem.py).
         """
         if x.device.type == "cpu" and torch.is_grad_enabled() and _cpu_autocast_enabled():
             with torch.autocast("cpu", enabled=False):

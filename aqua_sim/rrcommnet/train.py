@@ -45,7 +45,7 @@ from aqua_sim.rrcommnet.model import (
 
 CHECKPOINT_FORMAT = "aqua-sim-rrcommnet/1"
 # AdamW peak learning rates. The paper's 1e-4 fine-tunes Kinetics weights; from random weights
-# the CPU variant learns several times faster at 1e-3 (RESULTS.md, "Learning rate").
+# the CPU variant learns several times faster at 1e-3.
 FINETUNE_LR = 1e-4
 SCRATCH_LR = 1e-3
 DEFAULT_EPOCHS = 30
@@ -88,7 +88,7 @@ class TrainOptions:
     crop_scales: tuple[float, ...] = rdata.CROP_SCALES  # of the short side, drawn per clip
     color_jitter: float = 0.0  # per-clip tint strength (rdata.color_jitter); 0: the paper's recipe
     # CPU: bfloat16 autocast where the CPU has it natively (CUDA: always AMP). Off by default:
-    # with torch 2.13's oneDNN it diverged or crashed on an AVX-512 BF16 EPYC (README).
+    # with torch 2.13's oneDNN it diverged or crashed on an AVX-512 BF16 AMD EPYC (Zen 4).
     bf16: bool = False
     channels_last: bool = True
     device: str = "auto"

@@ -16,15 +16,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from aqua_sim.config import dataclass_from_fields, load_yaml
+from aqua_sim.config import check_fps, dataclass_from_fields, load_yaml
 from aqua_sim.sim import gestures as gestures_mod
 from aqua_sim.sim import hydro, robot, rotations
 from aqua_sim.sim.control import AttitudeController, AttitudeGains, DepthController, DepthGains
 from aqua_sim.sim.gestures import Gesture, Schedule, Variation
 from aqua_sim.sim.thrust import Allocator, FlipperBank, FlipperParams
 from aqua_sim.sim.trajectory import SegmentRecord, Trajectory
-
-MAX_FPS = 240.0
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,9 +37,7 @@ class Clocks:
 
     @staticmethod
     def for_fps(fps: float, control_period_max_s: float, physics_dt_max_s: float) -> Clocks:
-        if not (isinstance(fps, (int, float)) and 0.0 < fps <= MAX_FPS and math.isfinite(fps)):
-            raise ValueError(f"fps must be in (0, {MAX_FPS:g}], got {fps!r}")
-        frame_dt = 1.0 / fps
+        frame_dt = 1.0 / check_fps(fps)
         controls = max(1, math.ceil(frame_dt / control_period_max_s - 1e-9))
         control_dt = frame_dt / controls
         substeps = max(1, math.ceil(control_dt / physics_dt_max_s - 1e-9))

@@ -159,8 +159,6 @@ def read_split(root: Path, split: str, classes: Sequence[str]) -> list[ClipRecor
     return records
 
 
-
-
 def read_class_index(path: Path) -> tuple[str, ...]:
     """The class index of ``path`` (:func:`aqua_sim.dataset.format.read_class_index`), which a
     classifier needs at least two classes of."""

@@ -65,7 +65,7 @@ def standardize(clip: torch.Tensor, *, std_floor: float = CLIP_STD_FLOOR) -> tor
     ``[..., T, 3, H, W]``: the statistics are taken per leading index (one per crop of a
     10-crop batch) and channel. Why: a water's colour cast and contrast are constants of a
     clip, so removing them leaves the robot and its motion; a dim, low-contrast water (a tannin
-    lake, a turbid estuary) then looks as contrasty as a clear one (RESULTS.md).
+    lake, a turbid estuary) then looks as contrasty as a clear one.
     """
     dims = (-4, -2, -1)
     mean = clip.mean(dim=dims, keepdim=True)
@@ -114,7 +114,7 @@ def color_jitter(clip: torch.Tensor, *, strength: float, rng) -> torch.Tensor:
     brightness offset, each up to ``strength`` (0.4: gains 0.6-1.4, offsets +-0.4 x 64 levels).
 
     Why: a model trained on 20 waters can key on the water's colour instead of the robot's
-    motion (RESULTS.md); varying the tint per clip takes that shortcut away. Pixels in [0, 255].
+    motion; varying the tint per clip takes that shortcut away. Pixels in [0, 255].
     """
     u = strength * rng.uniform(-1.0, 1.0, size=5)  # contrast, R, G, B gains, brightness
     gains = torch.tensor(1.0 + u[1:4], dtype=clip.dtype).view(3, 1, 1)

@@ -1,4 +1,5 @@
-"""Tiny datasets for the RRCommNet trainer's tests, made by the real generator.
+"""Helpers shared by the tests (fixtures are in conftest.py): the tiny dataset of the trainer's
+tests, made by the real generator, and small functions on frames and folders.
 
 ``tiny_dataset`` renders 3 messages (ASCEND, DESCEND, BATTERY_LOW) in one pool condition with
 ``aqua_sim.dataset.generate_dataset``: 2 instances each, 64 x 64 px, the first second of each
@@ -14,7 +15,6 @@ import shutil
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 TINY_GESTURES = ("ascend", "descend", "battery_low")
 TINY_LABELS = ("ASCEND", "DESCEND", "BATTERY_LOW")
@@ -28,19 +28,7 @@ def water_cast(frames: np.ndarray) -> np.ndarray:
     return (frames.astype(np.int32) * np.array([2, 1, 3]) + np.array([10, 40, 5])).astype(np.uint8)
 
 
-@pytest.fixture(autouse=True)
-def one_torch_thread():
-    """Tests run torch on one thread: on a 2-core machine shared with other work, two threads
-    make the small networks of these tests up to 70x slower (see BENCHMARKS.md)."""
-    import torch
-
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
-
-
-def tiny_dataset(tmp_path_factory) -> Path:
+def make_tiny_dataset(tmp_path_factory) -> Path:
     """The shared tiny dataset (rendered on first use in this session)."""
     from aqua_sim.dataset import generate_dataset
 
