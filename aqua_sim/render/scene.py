@@ -384,11 +384,41 @@ def compose_scene(
     width: int,
     height: int,
 ) -> ArenaScene:
-    """Builds and compiles the scene of one condition; ``rng`` draws textures and objects."""
-    c, arena = condition, condition.arena
-    floor_z = c.floor_z_m
-    half = np.asarray(arena.half_size_m, float)
+    """Builds and compiles the scene of one condition; ``rng`` draws textures and objects.
+
+    The elements are added in a fixed order (floor, walls, surface, objects), each drawing from
+    ``rng`` in turn, so a condition and a seed always give the same scene.
+    """
+    c = condition
+    half = np.asarray(c.arena.half_size_m, float)
     robot = robot_spec()
+    spec = _empty_spec(c, robot, width, height)
+    _add_floor(spec, c, rng, half)
+    if c.arena.walls:
+        _add_walls(spec, c, rng, half)
+    _add_surface(spec, rng, half)
+    placements = _add_objects(spec, c, rng, half)
+    _add_sun(spec, c)
+    spec.worldbody.add_camera(
+        name=CAMERA_NAME, pos=[3.0, 0.0, -c.start_depth_m], fovy=c.camera.fovy_deg
+    )
+    spec.worldbody.add_frame().attach_body(robot.body(HULL_BODY), ROBOT_PREFIX, "")
+    model = spec.compile()
+    set_robot_colour(model, c.robot.rgb)
+    return ArenaScene(
+        model=model,
+        spec=spec,
+        condition=c,
+        floor_z_m=c.floor_z_m,
+        camera_z_limits_m=(c.floor_z_m + FLOOR_MARGIN_M, -SURFACE_MARGIN_M),
+        camera_xy_limits_m=(float(half[0]) - WALL_MARGIN_M, float(half[1]) - WALL_MARGIN_M),
+        placements=tuple(placements),
+    )
+
+
+def _empty_spec(c: Condition, robot: mujoco.MjSpec, width: int, height: int) -> mujoco.MjSpec:
+    """The arena's spec before any geometry: the robot's physics options, the view's clip planes,
+    shadow and anti-aliasing quality, off-screen size, field of view and the listener's lamp."""
     spec = mujoco.MjSpec()
     spec.modelname = f"aqua_{c.id}"
     spec.option.timestep = robot.option.timestep
@@ -404,47 +434,61 @@ def compose_scene(
     vis.headlight.ambient = [c.light.ambient] * 3
     vis.headlight.diffuse = [0.12] * 3  # the listener's own lamp, a weak fill light
     vis.headlight.specular = [0.0] * 3
+    return spec
 
-    world = spec.worldbody
+
+def _add_floor(spec: mujoco.MjSpec, c: Condition, rng, half: np.ndarray) -> None:
+    arena = c.arena
     floor_rgb = _tinted(make_texture(arena.floor_texture, rng), arena.floor_tint)
     _add_textured_material(spec, "floor", floor_rgb, arena.floor_texture_size_m, specular=0.1)
-    world.add_geom(
+    spec.worldbody.add_geom(
         name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[half[0], half[1], _PLANE_GRID_M],
-        pos=[0, 0, floor_z], material="floor", group=ARENA_GEOM_GROUP, contype=0, conaffinity=0,
+        pos=[0, 0, c.floor_z_m], material="floor", group=ARENA_GEOM_GROUP, contype=0,
+        conaffinity=0,
     )  # fmt: skip
-    if arena.walls:
-        wall_rgb = _tinted(make_texture(arena.wall_texture, rng), arena.wall_tint)
-        _add_textured_material(spec, "wall", wall_rgb, arena.wall_texture_size_m, specular=0.1)
-        # Planes facing into the pool (boxes would smear the texture along their height).
-        h, r = -floor_z / 2, math.sqrt(0.5)
-        for name, pos, quat, size in (
-            ("wall_north", [half[0], 0, floor_z + h], [r, 0, -r, 0], [h, half[1], _PLANE_GRID_M]),
-            ("wall_south", [-half[0], 0, floor_z + h], [r, 0, r, 0], [h, half[1], _PLANE_GRID_M]),
-            ("wall_west", [0, half[1], floor_z + h], [r, r, 0, 0], [half[0], h, _PLANE_GRID_M]),
-            ("wall_east", [0, -half[1], floor_z + h], [r, -r, 0, 0], [half[0], h, _PLANE_GRID_M]),
-        ):
-            world.add_geom(
-                name=name, type=mujoco.mjtGeom.mjGEOM_PLANE, pos=pos, quat=quat, size=size,
-                material="wall", group=ARENA_GEOM_GROUP, contype=0, conaffinity=0,
-            )  # fmt: skip
-    # The surface seen from below: bright where the sky shows through (Snell's window).
+
+
+def _add_walls(spec: mujoco.MjSpec, c: Condition, rng, half: np.ndarray) -> None:
+    """Four planes facing into the pool (boxes would smear the texture along their height)."""
+    arena, floor_z = c.arena, c.floor_z_m
+    wall_rgb = _tinted(make_texture(arena.wall_texture, rng), arena.wall_tint)
+    _add_textured_material(spec, "wall", wall_rgb, arena.wall_texture_size_m, specular=0.1)
+    h, r = -floor_z / 2, math.sqrt(0.5)
+    for name, pos, quat, size in (
+        ("wall_north", [half[0], 0, floor_z + h], [r, 0, -r, 0], [h, half[1], _PLANE_GRID_M]),
+        ("wall_south", [-half[0], 0, floor_z + h], [r, 0, r, 0], [h, half[1], _PLANE_GRID_M]),
+        ("wall_west", [0, half[1], floor_z + h], [r, r, 0, 0], [half[0], h, _PLANE_GRID_M]),
+        ("wall_east", [0, -half[1], floor_z + h], [r, -r, 0, 0], [half[0], h, _PLANE_GRID_M]),
+    ):
+        spec.worldbody.add_geom(
+            name=name, type=mujoco.mjtGeom.mjGEOM_PLANE, pos=pos, quat=quat, size=size,
+            material="wall", group=ARENA_GEOM_GROUP, contype=0, conaffinity=0,
+        )  # fmt: skip
+
+
+def _add_surface(spec: mujoco.MjSpec, rng, half: np.ndarray) -> None:
+    """The surface seen from below: bright where the sky shows through."""
     surface_rgb = _tinted(make_texture("sand", rng), (0.75, 0.95, 1.1))
     _add_textured_material(spec, "surface", surface_rgb, 3.0, emission=0.6, specular=0.0)
-    world.add_geom(
+    spec.worldbody.add_geom(
         name="surface", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[half[0], half[1], _PLANE_GRID_M],
         pos=[0, 0, 0], quat=[0, 1, 0, 0], material="surface", group=ARENA_GEOM_GROUP,
         contype=0, conaffinity=0,
     )  # fmt: skip
 
-    placements = []
+
+def _add_objects(spec: mujoco.MjSpec, c: Condition, rng, half: np.ndarray) -> list[Placement]:
+    """Every object kind of the condition, in its order: lane lines and ropes as their own
+    shapes, the rest as random meshes placed on the floor outside the swimming volume."""
+    placements: list[Placement] = []
     for i, obj in enumerate(c.objects):
         if obj.kind == "lane_line":
-            placements += _lane_lines(spec, rng, obj, i, half, floor_z)
+            placements += _lane_lines(spec, rng, obj, i, half, c.floor_z_m)
             continue
         if obj.kind == "lane_rope":
             placements += _lane_ropes(spec, rng, obj, i, half)
             continue
-        for k, p in enumerate(_place(rng, obj, half, floor_z)):
+        for k, p in enumerate(_place(rng, obj, half, c.floor_z_m)):
             name = f"{obj.kind}_{i}_{k}"
             mesh = object_mesh(obj.kind, p.size_m, rng)
             spec.add_mesh(
@@ -454,35 +498,25 @@ def compose_scene(
             colour = np.clip(
                 np.asarray(obj.colour) * (1 + obj.colour_jitter * rng.uniform(-1, 1, 3)), 0, 1
             )
-            world.add_geom(
+            spec.worldbody.add_geom(
                 name=name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=name, pos=list(p.pos_m),
                 euler=[0, 0, p.yaw_rad], rgba=[*colour, 1.0], group=ARENA_GEOM_GROUP,
                 contype=0, conaffinity=0,
             )  # fmt: skip
             placements.append(p)
+    return placements
 
+
+def _add_sun(spec: mujoco.MjSpec, c: Condition) -> None:
+    """A directional light from the sun's azimuth and elevation (degrees in the condition)."""
     light = c.light
     az, el = math.radians(light.sun_azimuth_deg), math.radians(light.sun_elevation_deg)
     towards_sun = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
-    world.add_light(
+    spec.worldbody.add_light(
         name="sun", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, pos=list(20 * towards_sun),
         dir=list(-towards_sun), diffuse=[light.intensity] * 3, ambient=[0, 0, 0],
         specular=[0.15] * 3, castshadow=c.quality.shadow_size_px > 0,
     )  # fmt: skip
-    world.add_camera(name=CAMERA_NAME, pos=[3.0, 0.0, -c.start_depth_m], fovy=c.camera.fovy_deg)
-    world.add_frame().attach_body(robot.body(HULL_BODY), ROBOT_PREFIX, "")
-    model = spec.compile()
-    set_robot_colour(model, c.robot.rgb)
-    z_lo = floor_z + FLOOR_MARGIN_M
-    return ArenaScene(
-        model=model,
-        spec=spec,
-        condition=c,
-        floor_z_m=floor_z,
-        camera_z_limits_m=(z_lo, -SURFACE_MARGIN_M),
-        camera_xy_limits_m=(float(half[0]) - WALL_MARGIN_M, float(half[1]) - WALL_MARGIN_M),
-        placements=tuple(placements),
-    )
 
 
 def _lane_lines(spec, rng, obj, index, half, floor_z):
