@@ -19,11 +19,23 @@ def test_folder_has_the_menagerie_contract():
         "LICENSE",
         "CHANGELOG.md",
         "make_meshes.py",
+        "make_thumbnail.py",
+        "aqua.png",
         "meshes/hull.stl",
         "meshes/dome.stl",
         "meshes/flipper.stl",
     ):
         assert (AQUA / name).is_file(), name
+
+
+def test_thumbnail_is_a_picture_of_the_robot():
+    import cv2
+
+    image = cv2.imread(str(AQUA / "aqua.png"))
+    assert image is not None and image.shape == (512, 640, 3)
+    b, g, r = (image[..., i].astype(int) for i in range(3))
+    yellow = (r > 180) & (g > 140) & (b < 80)  # the shell material of aqua.xml
+    assert yellow.mean() > 0.05
 
 
 def test_mesh_script_reproduces_the_committed_meshes(tmp_path):
