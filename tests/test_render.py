@@ -30,8 +30,9 @@ from aqua_sim.conditions import (
 from aqua_sim.render import gl
 from aqua_sim.render.camera import plan_camera
 from aqua_sim.render.optics import srgb_to_linear
+from aqua_sim.render.props import make_texture
 from aqua_sim.render.renderer import ClipRenderer
-from aqua_sim.render.scene import compose_scene, make_texture
+from aqua_sim.render.scene import compose_scene
 from aqua_sim.sim.gestures import load_gestures
 from aqua_sim.sim.simulate import simulate_gesture
 
