@@ -7,7 +7,7 @@ from this package.
 
 from __future__ import annotations
 
-from aqua_sim.rrcommnet.data.clips import (  # noqa: F401 - the package's API
+from aqua_sim.rrcommnet.data.clips import (
     EpochSampler,
     FrameCache,
     TrainClips,
@@ -15,13 +15,13 @@ from aqua_sim.rrcommnet.data.clips import (  # noqa: F401 - the package's API
     loader_generator,
     worker_init,
 )
-from aqua_sim.rrcommnet.data.decode import (  # noqa: F401 - the package's API
+from aqua_sim.rrcommnet.data.decode import (
     TEST_RESIZE_RATIO,
     decode_all_frames,
     decode_frames,
     working_size,
 )
-from aqua_sim.rrcommnet.data.reader import (  # noqa: F401 - the package's API
+from aqua_sim.rrcommnet.data.reader import (
     ClipRecord,
     DatasetError,
     GestureDataset,
@@ -32,7 +32,7 @@ from aqua_sim.rrcommnet.data.reader import (  # noqa: F401 - the package's API
     select_conditions,
     water_summary,
 )
-from aqua_sim.rrcommnet.data.sampling import (  # noqa: F401 - the package's API
+from aqua_sim.rrcommnet.data.sampling import (
     check_test_phases,
     model_test_chunks,
     test_chunks,
@@ -40,7 +40,7 @@ from aqua_sim.rrcommnet.data.sampling import (  # noqa: F401 - the package's API
     training_window,
     whole_clip_frames,
 )
-from aqua_sim.rrcommnet.data.transforms import (  # noqa: F401 - the package's API
+from aqua_sim.rrcommnet.data.transforms import (
     CLIP_STD_FLOOR,
     CROP_SCALES,
     MIRROR_SAFE_MESSAGES,
@@ -65,3 +65,54 @@ from aqua_sim.rrcommnet.data.transforms import (  # noqa: F401 - the package's A
     ten_crop,
     to_tensor,
 )
+
+__all__ = [
+    "CLIP_STD_FLOOR",
+    "CROP_SCALES",
+    "CenterCropTransform",
+    "ClipRecord",
+    "DatasetError",
+    "EpochSampler",
+    "FrameCache",
+    "GestureDataset",
+    "MIRROR_SAFE_MESSAGES",
+    "PIXEL_MEAN",
+    "PIXEL_STD",
+    "SPLITS",
+    "TEST_CROPS",
+    "TEST_RESIZE_RATIO",
+    "TenCropTransform",
+    "TrainClips",
+    "TrainTransform",
+    "VideoDecodeError",
+    "WholeClips",
+    "check_test_phases",
+    "color_jitter",
+    "crop",
+    "decode_all_frames",
+    "decode_frames",
+    "five_crop_boxes",
+    "hflip",
+    "loader_generator",
+    "mirror_partners",
+    "mirror_permutation",
+    "model_test_chunks",
+    "multiscale_crop_box",
+    "normalize",
+    "normalize_input",
+    "open_dataset",
+    "read_class_index",
+    "read_split",
+    "resize",
+    "select_conditions",
+    "standardize",
+    "ten_crop",
+    "test_chunks",
+    "to_tensor",
+    "training_indices",
+    "training_window",
+    "water_summary",
+    "whole_clip_frames",
+    "worker_init",
+    "working_size",
+]
