@@ -1,5 +1,5 @@
 # Quick start: `make dataset` renders a small default dataset, `make test` runs the tests.
-# Both set up the environment first (system GL libraries, .venv, package with CPU torch).
+# Both set up the environment first (system GL and FFmpeg libraries, .venv, package with CPU torch).
 
 PYTHON ?= python3
 VENV ?= .venv
@@ -10,15 +10,17 @@ PIP := $(VENV)/bin/pip
 TORCH_SPEC ?= torch>=2.2,<2.14
 TORCH_INDEX ?= https://download.pytorch.org/whl/cpu
 GL_PACKAGES := libegl1 libegl-mesa0 libopengl0 libgl1-mesa-dri libosmesa6
+# FFmpeg's shared libraries, for torchcodec (the hf extra: loading a dataset with `datasets`).
+FFMPEG_PACKAGES := ffmpeg
 OUT ?= data
 WORKERS ?= 0
 
 .PHONY: setup system-deps dataset dataset-full test test-fast lint clean
 
 system-deps:
-	@missing=""; for p in $(GL_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	@missing=""; for p in $(GL_PACKAGES) $(FFMPEG_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	if [ -n "$$missing" ]; then \
-	  echo "installing system GL libraries:$$missing"; \
+	  echo "installing system libraries:$$missing"; \
 	  if [ "$$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi; \
 	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $$missing; \
 	fi
@@ -27,7 +29,7 @@ $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install -q --upgrade pip
 	$(PIP) install -q --no-index --no-deps "$(TORCH_SPEC)" 2>/dev/null || $(PIP) install -q --index-url $(TORCH_INDEX) "$(TORCH_SPEC)"
-	$(PIP) install -q -e ".[test]"
+	$(PIP) install -q -e ".[test,hf]"
 	touch $@
 
 setup: system-deps $(VENV)/.installed

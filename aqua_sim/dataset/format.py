@@ -10,6 +10,7 @@ Layout of ``OUT/`` (docs/dataset.md is the reference)::
     ground_truth/<clip>.npz                 per-frame pose, setpoints, camera, box
     layers/<clip>.npz                       depth and mask (only with --layers)
     SHA256SUMS                              once every planned clip is in (``sha256sum -c``)
+    README.md                               the Hugging Face dataset card (``card.py``)
 
 ``classInd.txt`` is UCF101's: ``1 BATTERY_LOW``, numbered from 1; ``label_id`` in records and
 annotation lists counts from 0.
@@ -35,6 +36,7 @@ ANNOTATIONS_DIR = "annotations"
 GROUND_TRUTH_DIR = "ground_truth"
 LAYERS_DIR = "layers"
 CHECKSUMS = "SHA256SUMS"
+DATASET_CARD = "README.md"  # read by ``datasets.load_dataset(OUT)``; see ``card``
 LOCK_FILE = ".generate.lock"
 VIDEO_SUFFIX = ".mp4"
 # Entries of OUT that the generator owns; ``--overwrite`` removes exactly these.
@@ -42,6 +44,7 @@ OWNED_ENTRIES = (
     DATASET_JSON,
     CLASS_IND,
     CHECKSUMS,
+    DATASET_CARD,
     *SPLITS,
     ANNOTATIONS_DIR,
     GROUND_TRUTH_DIR,

@@ -25,7 +25,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from aqua_sim.dataset import files, video
+from aqua_sim.dataset import card, files, video
 from aqua_sim.dataset import format as fmt
 from aqua_sim.dataset.format import DatasetError
 from aqua_sim.dataset.plan import (
@@ -205,8 +205,9 @@ def _finished_records(out_dir: Path, jobs: list[ClipJob], layers: bool) -> dict[
 
 
 def _finalize(out_dir: Path, jobs: list[ClipJob], layers: bool) -> None:
-    """Metadata and annotation lists, sorted by clip id, written atomically; then, if every
-    planned clip is in, ``SHA256SUMS`` over all their files (so its presence means complete)."""
+    """Metadata and annotation lists, sorted by clip id, and the dataset card, written
+    atomically; then, if every planned clip is in, ``SHA256SUMS`` over all their files (so its
+    presence means complete)."""
     finished = set()
     for split in fmt.SPLITS:
         if not any(j.split == split for j in jobs):
@@ -216,6 +217,8 @@ def _finalize(out_dir: Path, jobs: list[ClipJob], layers: bool) -> None:
         fmt.write_records(path, records)
         write_text(out_dir / "annotations" / f"{split}.txt", fmt.annotation_lines(split, records))
         finished.update(r["clip_id"] for r in records)
+    description = json.loads((out_dir / fmt.DATASET_JSON).read_text(encoding="utf-8"))
+    write_text(out_dir / fmt.DATASET_CARD, card.dataset_card(description))
     if all(j.clip_id in finished for j in jobs):
         paths = [p for j in jobs for p in paths_for(out_dir, j, layers) if p is not None]
         write_text(out_dir / fmt.CHECKSUMS, files.checksums_text(out_dir, paths))

@@ -1,10 +1,11 @@
 """Tools on a finished dataset: validate it, export it to frame folders, preview one clip.
 
 ``validate`` decodes every video and checks it against the metadata, the annotation lists, the
-class index, the ground truth and the ``SHA256SUMS`` listing. ``export_frames`` writes the
-frame-folder layout of the original RRCommNet and Late-Temporal-BERT trainers
-(``<clip>/img_00001.jpg`` and split files of ``<clip_dir> <num_frames> <label>``). ``preview``
-renders one clip exactly as the dataset would and lays its frames out on a contact sheet.
+class index, the ground truth, the ``SHA256SUMS`` listing and the dataset card's labels.
+``export_frames`` writes the frame-folder layout of the original RRCommNet and
+Late-Temporal-BERT trainers (``<clip>/img_00001.jpg`` and split files of
+``<clip_dir> <num_frames> <label>``). ``preview`` renders one clip exactly as the dataset
+would and lays its frames out on a contact sheet.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aqua_sim.dataset import files, video
+from aqua_sim.dataset import card, files, video
 from aqua_sim.dataset import format as fmt
 from aqua_sim.dataset.format import DatasetError
 from aqua_sim.io import atomic_open, write_text
@@ -109,6 +110,7 @@ def validate_dataset(out_dir: str | os.PathLike, *, decode: bool = True) -> Vali
             if name not in listed:
                 problem(f"{split}/{name} is not in {fmt.METADATA} (left by an interrupted run?)")
     _check_checksums(out_dir, report)
+    _check_card(out_dir, labels, report)
     leftovers = [p for p in out_dir.rglob(".*.tmp")]
     if leftovers:
         report.warnings.append(
@@ -147,6 +149,28 @@ def _check_checksums(out_dir: Path, report: ValidationReport) -> None:
     for name in sorted(on_disk - listed.keys()):
         report.problems.append(f"{name}: not listed in {fmt.CHECKSUMS}")
     report.checksummed = len(listed)
+
+
+def _check_card(out_dir: Path, labels: list[str], report: ValidationReport) -> None:
+    """The dataset card's ``label`` names must be the class index, in its order (other edits
+    of the card, e.g. before publishing it, are the owner's)."""
+    path = out_dir / fmt.DATASET_CARD
+    if not path.is_file():
+        report.warnings.append(
+            f"no {fmt.DATASET_CARD} (dataset card): `datasets.load_dataset` gives `label` as a "
+            "string; rerun the same generate command to write it"
+        )
+        return
+    try:
+        names = card.card_class_names(path.read_text(encoding="utf-8"), source=str(path))
+    except DatasetError as exc:
+        report.problems.append(str(exc))
+        return
+    if names != list(labels):
+        report.problems.append(
+            f"{fmt.DATASET_CARD}: its label names differ from {fmt.CLASS_IND} "
+            f"({len(names)} names, {len(labels)} classes)"
+        )
 
 
 def _check_clip(out_dir, split, record, labels, geometry, layers, decode, report) -> None:
