@@ -50,8 +50,8 @@ test-fast: setup
 	$(PY) -m pytest -q -m "not slow"
 
 lint: setup
-	$(VENV)/bin/ruff check aqua_sim tests benchmarks docs generate.py
-	$(VENV)/bin/ruff format --check aqua_sim tests benchmarks docs generate.py
+	$(VENV)/bin/ruff check aqua_sim tests benchmarks tools generate.py
+	$(VENV)/bin/ruff format --check aqua_sim tests benchmarks tools generate.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache
