@@ -99,3 +99,21 @@ def test_load_dataset_gives_class_labels_and_the_same_frames(small_set, tmp_path
     ours = read_frames(small_set / "test" / record["file_name"])
     assert decoded.shape == ours.shape == (record["frames"], 48, 64, 3)
     np.testing.assert_array_equal(decoded, ours)
+
+
+def test_opencv_decodes_the_same_frames(small_set):
+    """docs/dataset.md names the decoders checked frame for frame on aqua-sim's clips."""
+    import cv2
+
+    record = _records(small_set, "train")[0]
+    capture = cv2.VideoCapture(str(small_set / "train" / record["file_name"]))
+    frames = []
+    while True:
+        ok, bgr = capture.read()
+        if not ok:
+            break
+        frames.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
+    capture.release()
+    np.testing.assert_array_equal(
+        np.stack(frames), read_frames(small_set / "train" / record["file_name"])
+    )
