@@ -33,7 +33,8 @@ HULL_BODY = "hull"
 # simulator; see assets/aqua/README.md.
 HULL_CD = (0.9, 1.08, 1.28)
 FLIPPER_PLATE_CD = 1.28
-# Linear terms: same-scale stand-in values (BlueROV2, von Benzon et al. 2022), see README.
+# Linear terms: same-scale stand-in values (BlueROV2, von Benzon et al. 2022), see
+# assets/aqua/README.md.
 HULL_LINEAR_DRAG_N_S_M = (4.03, 6.22, 5.18)
 HULL_ANGULAR_LINEAR_DRAG_N_M_S = (0.07, 0.07, 0.07)
 # Trim floats sit under the deck lid; their centroid height in the hull frame (m).
