@@ -21,6 +21,8 @@ from aqua_sim.dataset import card, generate_dataset, validate_dataset
 from aqua_sim.dataset import format as fmt
 from aqua_sim.dataset.video import read_frames
 
+pytestmark = pytest.mark.slow  # renders a dataset
+
 GESTURES = ["ascend", "u_turn"]  # label ids 2 and 9: a subset that does not start at 0
 CONDITIONS = ["pool_training_tank", "pool_outdoor_sunny"]  # one train, one test water
 
