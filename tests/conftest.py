@@ -33,3 +33,29 @@ def dataset_root(tmp_path_factory):
     """The tiny dataset of the trainer's tests (``helpers.make_tiny_dataset``), made once per
     session; a test that damages it works on ``helpers.copy_dataset``."""
     return make_tiny_dataset(tmp_path_factory)
+
+
+@pytest.fixture(scope="session")
+def tiny_checkpoint(dataset_root, tmp_path_factory):
+    """best.pt of rrcommnet-tiny trained 2 epochs on the tiny dataset (once per session)."""
+    import torch
+
+    from aqua_sim.rrcommnet.train import TrainOptions, train
+
+    out = tmp_path_factory.mktemp("tiny_run")
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)  # as one_torch_thread, which a session fixture cannot use
+    train(
+        TrainOptions(
+            data=str(dataset_root),
+            out=str(out),
+            model="rrcommnet-tiny",
+            epochs=2,
+            batch_size=3,
+            val="none",
+            workers=0,
+            progress=False,
+        )
+    )
+    torch.set_num_threads(before)
+    return out / "best.pt"

@@ -373,7 +373,12 @@ def register(subparsers) -> None:
         description="Print the recognised message and its probability.",
     )
     p.add_argument("clip", help="an MP4 clip")
-    p.add_argument("--checkpoint", required=True, help="best.pt or last.pt of a run")
+    p.add_argument(
+        "--checkpoint",
+        required=True,
+        help="best.pt or last.pt of a run, or an .onnx file of `aqua-sim export` (run by "
+        "onnxruntime on the CPU)",
+    )
     p.add_argument("--top", type=int, default=3, help="also list the top N messages (default 3)")
     _add_phases_argument(p)
     _add_crops_argument(p)
@@ -572,7 +577,7 @@ def _predict(args: argparse.Namespace) -> int:
     from aqua_sim.rrcommnet import data as rdata
     from aqua_sim.rrcommnet import evaluate as reval
     from aqua_sim.rrcommnet import runtime
-    from aqua_sim.rrcommnet.train import load_checkpoint, model_from_checkpoint
+    from aqua_sim.rrcommnet.export import is_onnx, load_recognizer
 
     try:
         runtime.set_threads(args.threads)
@@ -583,10 +588,11 @@ def _predict(args: argparse.Namespace) -> int:
             raise FileNotFoundError(f"clip not found: {clip}")
         if args.top < 1:
             raise ValueError(f"--top must be at least 1, got {args.top}")
-        model, classes = model_from_checkpoint(load_checkpoint(args.checkpoint), args.checkpoint)
+        model, classes = load_recognizer(args.checkpoint, threads=args.threads)
         _check_phases(model.config, args.phases, args.checkpoint)
-        device = runtime.pick_device(args.device)
-        model = runtime.prepare_model(model, device, channels_last=device.type == "cpu")
+        device = runtime.pick_device("cpu" if is_onnx(args.checkpoint) else args.device)
+        if not is_onnx(args.checkpoint):
+            model = runtime.prepare_model(model, device, channels_last=device.type == "cpu")
         frames = rdata.decode_all_frames(clip, crop_px=model.config.crop_px)
         probs, seconds, windows = reval.predict_frames(
             model,
@@ -597,7 +603,7 @@ def _predict(args: argparse.Namespace) -> int:
             phases=args.phases,
             crops=args.crops,
         )
-    except (OSError, ValueError) as exc:
+    except (ImportError, OSError, ValueError) as exc:
         return _user_error(exc)
     order = np.argsort(probs.numpy())[::-1]
     print(f"{classes[order[0]]} {float(probs[order[0]]):.3f}")

@@ -1,0 +1,67 @@
+"""``aqua-sim export``: a trained checkpoint as an ONNX file for a robot-side runtime."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "export",
+        help="export a trained checkpoint to ONNX (onnxruntime, TensorRT, a robot's CPU)",
+        description="Write the network of a checkpoint as ONNX: normalised crops [batch, "
+        "frames, 3, crop, crop] in, message scores out (the input `predict` feeds it; "
+        "docs/export.md says how to make it from camera frames). Class names, frames, crop "
+        "size and normalisation go into the file's metadata under 'aqua_sim'. Then onnxruntime "
+        "runs the file on a random batch and the largest difference from torch is printed. "
+        "Needs the export extra: pip install 'aqua_sim[export]'.",
+    )
+    p.add_argument("--checkpoint", required=True, help="best.pt or last.pt of a run")
+    p.add_argument("--onnx", required=True, metavar="OUT.onnx", help="ONNX file to write")
+    p.add_argument(
+        "--tolerance",
+        type=float,
+        default=1e-4,
+        help="largest score difference onnxruntime may show against torch on the check batch; "
+        "exit status 1 above it (default 1e-4)",
+    )
+    p.set_defaults(handler=_export)
+
+
+def _export(args: argparse.Namespace) -> int:
+    from aqua_sim.rrcommnet import export
+    from aqua_sim.rrcommnet.train import load_checkpoint, model_from_checkpoint
+
+    out = Path(args.onnx)
+    try:
+        if out.suffix.lower() != ".onnx":
+            raise ValueError(f"--onnx {out}: the file name must end in .onnx")
+        model, classes = model_from_checkpoint(load_checkpoint(args.checkpoint), args.checkpoint)
+        print(f"exporting {args.checkpoint} to {out} ...", file=sys.stderr)
+        export.export_onnx(model, classes, out)
+        difference = check_export(model, export.OnnxRecognizer(out))
+    except (ImportError, OSError, ValueError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    c = model.config
+    size_mb = out.stat().st_size / 1e6
+    print(
+        f"{out}: {size_mb:.1f} MB, input [batch, {c.num_frames}, 3, {c.crop_px}, {c.crop_px}] "
+        f"({c.input_norm} normalisation), {len(classes)} classes; onnxruntime vs torch: largest "
+        f"score difference {difference:.2e} on a random batch of 2"
+    )
+    return 0 if difference <= args.tolerance else 1
+
+
+def check_export(model, recognizer, *, batch: int = 2, seed: int = 0) -> float:
+    """Largest absolute difference of the scores of torch and onnxruntime on random input."""
+    import torch
+
+    c = model.config
+    generator = torch.Generator().manual_seed(seed)
+    clips = torch.randn(batch, c.num_frames, 3, c.crop_px, c.crop_px, generator=generator)
+    with torch.no_grad():
+        expected = model(clips)
+    return float((recognizer(clips) - expected).abs().max())
