@@ -14,9 +14,10 @@ from aqua_sim.dataset import cli as dataset_cli
 from aqua_sim.rrcommnet import cli as rrcommnet_cli
 from aqua_sim.rrcommnet import export_cli
 from aqua_sim.sim import cli as sim_cli
+from aqua_sim.sim import similarity_cli
 
 # Modules that add subcommands; each has ``register(subparsers)``.
-_COMMAND_MODULES = (sim_cli, dataset_cli, rrcommnet_cli, export_cli)
+_COMMAND_MODULES = (sim_cli, similarity_cli, dataset_cli, rrcommnet_cli, export_cli)
 
 
 def build_parser() -> argparse.ArgumentParser:
