@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from aqua_sim.cli_args import comma_list
+from aqua_sim.rrcommnet import stream_cli
 
 
 class VariantInputs(NamedTuple):
@@ -314,6 +315,7 @@ def register(subparsers) -> None:
         "reported as one more model named 'ensemble' (needs two or more --checkpoint)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    stream_cli.add_stream_arguments(p, for_evaluate=True)
     p.set_defaults(handler=_evaluate)
 
     p = subparsers.add_parser(
@@ -370,9 +372,10 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "predict",
         help="recognise the message in one clip",
-        description="Print the recognised message and its probability.",
+        description="Print the recognised message and its probability; with --stream, "
+        "slide the model over a video of any length and print a transcript.",
     )
-    p.add_argument("clip", help="an MP4 clip")
+    p.add_argument("clip", nargs="?", help="an MP4 clip (or --stream VIDEO)")
     p.add_argument(
         "--checkpoint",
         required=True,
@@ -383,6 +386,7 @@ def register(subparsers) -> None:
     _add_phases_argument(p)
     _add_crops_argument(p)
     _add_runtime_arguments(p)
+    stream_cli.add_stream_arguments(p, for_evaluate=False)
     p.set_defaults(handler=_predict)
 
 
@@ -451,6 +455,8 @@ def _print_overall(name: str, summary: dict) -> None:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    if args.conversations:
+        return stream_cli.evaluate_conversations(args)
     from aqua_sim.rrcommnet import data as rdata
     from aqua_sim.rrcommnet import evaluate as reval
     from aqua_sim.rrcommnet import runtime
@@ -571,6 +577,8 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _predict(args: argparse.Namespace) -> int:
+    if args.stream:
+        return stream_cli.run_stream(args)
     import numpy as np
     import torch
 
@@ -581,6 +589,8 @@ def _predict(args: argparse.Namespace) -> int:
 
     try:
         runtime.set_threads(args.threads)
+        if not args.clip:
+            raise ValueError("predict needs a clip (or --stream VIDEO)")
         clip = Path(args.clip)
         if clip.is_dir():
             raise ValueError(f"{clip} is a folder: predict takes one video file (an .mp4)")
