@@ -171,6 +171,15 @@ def add_generate_arguments(p: argparse.ArgumentParser) -> None:
     )
     _add_robot_colour(p)
     p.add_argument(
+        "--conversations",
+        type=_int_in(1, 1000),
+        metavar="N",
+        help="instead of one message per clip: N conversation clips per condition, the "
+        "speaker performing 2-6 messages (drawn from --gestures) and the listener robot in "
+        "front of the camera answering; viewpoints head-on, side and from above in turn "
+        "(docs/dataset.md); not with --instances, --layers or --robot-colour per-clip",
+    )
+    p.add_argument(
         "--overwrite",
         action="store_true",
         help="delete the dataset in OUT (only the generator's own files) and start "
@@ -254,6 +263,8 @@ def run_generate(args: argparse.Namespace) -> int:
     from aqua_sim.dataset.generate import generate_dataset
 
     signal.signal(signal.SIGTERM, _raise_interrupt)  # `kill` stops as cleanly as Ctrl-C
+    if getattr(args, "conversations", None):
+        return run_generate_conversations(args)
     try:
         report = generate_dataset(
             args.out,
@@ -279,6 +290,54 @@ def run_generate(args: argparse.Namespace) -> int:
         return 130
     print(report.summary())
     return 0 if report.ok else 1
+
+
+def run_generate_conversations(args: argparse.Namespace) -> int:
+    """``generate --conversations N`` (aqua_sim.dataset.conversations_run)."""
+    from aqua_sim.config import ConfigError
+    from aqua_sim.dataset.conversations_run import generate_conversations
+    from aqua_sim.dataset.format import DatasetError
+
+    refused = [
+        flag
+        for flag, given in (
+            ("--instances", args.instances != 1),
+            ("--layers", bool(args.layers)),
+            ("--robot-colour per-clip", args.robot_colour != "condition"),
+        )
+        if given
+    ]
+    if refused:
+        return _error("generate", f"--conversations does not take {', '.join(refused)}")
+    try:
+        report = generate_conversations(
+            args.out,
+            count=args.conversations,
+            gestures=args.gestures,
+            conditions=args.conditions,
+            random_conditions=args.random_conditions,
+            seed=args.seed,
+            workers=args.workers or _cores(),
+            size=args.size,
+            fps=args.fps,
+            overwrite=args.overwrite,
+        )
+    except (DatasetError, ConfigError) as exc:
+        return _error("generate", str(exc))
+    except KeyboardInterrupt:
+        print(
+            "interrupted: finished clips are kept; rerun the same command to resume",
+            file=sys.stderr,
+        )
+        return 130
+    done = report["already_done"] + report["made"]
+    print(
+        f"{done} of {report['planned']} conversation clips in {args.out} ({report['made']} "
+        f"made now, {report['already_done']} already there)"
+    )
+    for line in report["failed"]:
+        print(f"FAILED {line}")
+    return 0 if done == report["planned"] and not report["failed"] else 1
 
 
 def run_list(args: argparse.Namespace) -> int:

@@ -70,6 +70,11 @@ def validate_dataset(out_dir: str | os.PathLike, *, decode: bool = True) -> Vali
     out_dir = Path(out_dir)
     description = _load_description(out_dir)
     report = ValidationReport(out_dir)
+    from aqua_sim.dataset.conversations_run import run_validate_hook
+
+    if run_validate_hook(out_dir, description, report, decode=decode):  # conversation clips
+        _check_checksums(out_dir, report)
+        return report
     problem = report.problems.append
     labels = [c["label"] for c in description["classes"]]
     try:

@@ -56,6 +56,9 @@ _VIEWS = {
     "oblique": ((30.0, 60.0), (10.0, 35.0)),
     "behind": ((155.0, 205.0), (-5.0, 15.0)),
     "above": ((-180.0, 180.0), (45.0, 75.0)),
+    # Straight down on the speaker, the paper's 90 deg pitch view of conversations; not a
+    # condition file's choice (conditions.VIEWPOINTS), conversations set it per clip.
+    "top": ((-180.0, 180.0), (84.0, 88.0)),
 }
 _AIM_TAU_S = 0.35  # the listener's gaze follows the speaker with this lag
 _STATION_TAU_S = 2.5  # and its station-keeping follows more slowly

@@ -81,6 +81,7 @@ class ClipRenderer:
         *,
         scene_rng: np.random.Generator,
         layers: frozenset[str] = frozenset(),
+        extra_robots: tuple[str, ...] = (),
     ):
         if not isinstance(scene_rng, np.random.Generator):
             raise TypeError("scene_rng must be a numpy.random.Generator")
@@ -90,7 +91,9 @@ class ClipRenderer:
         if not (16 <= width <= 4096 and 16 <= height <= 4096):
             raise ValueError(f"image size {width}x{height} outside 16-4096 px")
         self.condition, self.width, self.height, self.layers = condition, width, height, layers
-        self.scene: ArenaScene = compose_scene(condition, scene_rng, width, height)
+        self.scene: ArenaScene = compose_scene(
+            condition, scene_rng, width, height, extra_robots=extra_robots
+        )
         m = self.model = self.scene.model
         self.data = mujoco.MjData(m)
         self._gl = gl.make_context(width, height)
@@ -116,6 +119,8 @@ class ClipRenderer:
         self._cam.fixedcamid = self._cam_id = m.camera(self.scene.camera_name).id
         prefix = self.scene.robot_prefix
         self._qpos_src, self._qpos_dst, self._robot_nq = _robot_qpos_map(m, prefix)
+        # More robots (a conversation's listener): prefix -> (src, dst) qpos indices.
+        self._extra_qpos_maps = {p: _robot_qpos_map(m, p)[:2] for p in extra_robots}
         self._robot_geoms = self.scene.robot_geom_ids()
         self._box_geom, self._box_pts = _robot_points(m, self._robot_geoms)
         self.camera = PinholeCamera(width, height, math.radians(condition.camera.fovy_deg))
@@ -156,9 +161,11 @@ class ClipRenderer:
         except Exception:  # interpreter shutdown: the GL library may be gone already
             pass
 
-    def set_robot_colour(self, rgb) -> None:
-        """Recolours the shell for the next clips (display RGB 0-1); no recompile."""
-        self.model.mat_rgba[self.model.material(self.scene.robot_prefix + "shell").id, :3] = rgb
+    def set_robot_colour(self, rgb, prefix: str | None = None) -> None:
+        """Recolours the speaker's shell (or that of the robot ``prefix``) for the next clips
+        (display RGB 0-1); no recompile."""
+        prefix = self.scene.robot_prefix if prefix is None else prefix
+        self.model.mat_rgba[self.model.material(prefix + "shell").id, :3] = rgb
 
     # -- one frame -----------------------------------------------------------------------------
 
@@ -194,8 +201,13 @@ class ClipRenderer:
         hi = np.clip(uv.max(axis=0), 0, [self.width, self.height])
         return np.array([lo[0], lo[1], hi[0], hi[1]])
 
-    def render_clip(self, traj: Trajectory, rng: np.random.Generator) -> Iterator[RenderedFrame]:
-        """Replays ``traj`` (robot qpos per frame) and yields one frame per trajectory frame."""
+    def render_clip(
+        self, traj: Trajectory, rng: np.random.Generator, *, companions=None
+    ) -> Iterator[RenderedFrame]:
+        """Replays ``traj`` (robot qpos per frame) and yields one frame per trajectory frame.
+
+        ``companions(camera_path)``, when given, returns the qpos per frame (robot-only layout,
+        ``[N, nq]``) of each extra robot by prefix, placed once the camera's path is known."""
         if self._gl is None:
             raise RuntimeError("render_clip() after close()")
         if traj.qpos.ndim != 2 or traj.qpos.shape[1] != self._robot_nq:
@@ -209,6 +221,7 @@ class ClipRenderer:
             self.scene.camera_xy_limits_m,
         )  # fmt: skip
         self.last_path = path
+        extra = {} if companions is None else companions(path)
         snow = None
         if cond.visibility.marine_snow_per_m3 > 0:
             snow = MarineSnow(
@@ -228,6 +241,9 @@ class ClipRenderer:
             t0 = time.perf_counter()
             self._gl.make_current()  # another renderer may have drawn since the last frame
             d.qpos[self._qpos_dst] = traj.qpos[k][self._qpos_src]
+            for prefix, qpos in extra.items():
+                src, dst = self._extra_qpos_maps[prefix]
+                d.qpos[dst] = qpos[k][src]
             m.cam_pos[self._cam_id] = path.pos_m[k]
             m.cam_quat[self._cam_id] = path.quat[k]
             mujoco.mj_forward(m, d)

@@ -171,11 +171,15 @@ def compose_scene(
     rng: np.random.Generator,
     width: int,
     height: int,
+    *,
+    extra_robots: tuple[str, ...] = (),
 ) -> ArenaScene:
     """Builds and compiles the scene of one condition; ``rng`` draws textures and objects.
 
     The elements are added in a fixed order (floor, walls, surface, objects), each drawing from
-    ``rng`` in turn, so a condition and a seed always give the same scene.
+    ``rng`` in turn, so a condition and a seed always give the same scene. ``extra_robots``
+    are name prefixes of more Aqua robots to attach (a conversation's listener, "listener/"),
+    drawn like the speaker but left out of its box and mask.
     """
     c = condition
     half = np.asarray(c.arena.half_size_m, float)
@@ -191,6 +195,8 @@ def compose_scene(
         name=CAMERA_NAME, pos=[3.0, 0.0, -c.start_depth_m], fovy=c.camera.fovy_deg
     )
     spec.worldbody.add_frame().attach_body(robot.body(HULL_BODY), ROBOT_PREFIX, "")
+    for prefix in extra_robots:
+        spec.worldbody.add_frame().attach_body(robot_spec().body(HULL_BODY), prefix, "")
     model = spec.compile()
     set_robot_colour(model, c.robot.rgb)
     return ArenaScene(
