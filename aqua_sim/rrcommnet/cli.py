@@ -371,7 +371,7 @@ def register(subparsers) -> None:
 
     p = subparsers.add_parser(
         "predict",
-        help="recognise the message in one clip",
+        help="recognise the message in one clip, or transcribe a video (--stream)",
         description="Print the recognised message and its probability; with --stream, "
         "slide the model over a video of any length and print a transcript.",
     )

@@ -26,7 +26,8 @@ def add_stream_arguments(p: argparse.ArgumentParser, *, for_evaluate: bool) -> N
             help="--data is a conversation dataset (generate --conversations): slide the model "
             "over every clip of --split as predict --stream does and score the transcripts "
             "against the ground truth (transcription accuracy, edit distance, mAP at tIoU "
-            "0.5, latency); writes conversations.json and transcripts.jsonl into --out",
+            "0.5, latency); writes conversations.json and transcripts.jsonl into --out; "
+            "windows take --window-crops (--crops, --phases, --ensemble are not used)",
         )
         g.add_argument(
             "--robot",
@@ -40,7 +41,8 @@ def add_stream_arguments(p: argparse.ArgumentParser, *, for_evaluate: bool) -> N
             "--stream",
             metavar="VIDEO",
             help="a video of any length: print a transcript (message, start and end time, "
-            "confidence) instead of one answer",
+            "confidence) instead of one answer; windows take --window-crops (--crops and "
+            "--phases are for single clips)",
         )
         g.add_argument("--json", metavar="FILE", help="with --stream: also write it as JSON")
     g.add_argument(
