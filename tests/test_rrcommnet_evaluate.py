@@ -23,31 +23,17 @@ from aqua_sim.rrcommnet import data as rdata
 from aqua_sim.rrcommnet import evaluate as reval
 from aqua_sim.rrcommnet.model import RRCommNet, get_config
 from aqua_sim.rrcommnet.train import (
-    TrainOptions,
     load_checkpoint,
     model_from_checkpoint,
-    train,
 )
 
 pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("one_torch_thread")]
 
 
 @pytest.fixture(scope="module")
-def checkpoint(dataset_root, tmp_path_factory):
-    out = tmp_path_factory.mktemp("run")
-    train(
-        TrainOptions(
-            data=str(dataset_root),
-            out=str(out),
-            model="rrcommnet-tiny",
-            epochs=2,
-            batch_size=3,
-            val="none",
-            workers=0,
-            progress=False,
-        )
-    )
-    return out / "best.pt"
+def checkpoint(tiny_checkpoint):
+    """The session's rrcommnet-tiny checkpoint (conftest.py), trained 2 epochs on the tiny set."""
+    return tiny_checkpoint
 
 
 class LeftBrighter(torch.nn.Module):

@@ -31,10 +31,10 @@ from aqua_sim.dataset.conversation import (
 )
 from aqua_sim.dataset.format import DatasetError
 from aqua_sim.dataset.plan import (
-    _condition_config,
-    _gesture_digest,
     check_int,
     check_size,
+    condition_config,
+    gesture_digest,
     resolve_inputs,
 )
 from aqua_sim.dataset.pool import Task, run_tasks
@@ -193,8 +193,8 @@ def generate_conversations(
     config = {
         "format_version": fmt.FORMAT_VERSION, "kind": KIND, "seed": seed,
         "conversations_per_condition": count,
-        "messages": {g.id: _gesture_digest(g) for g in selected},
-        "conditions": {c.id: _condition_config(c) for c in chosen},
+        "messages": {g.id: gesture_digest(g) for g in selected},
+        "conditions": {c.id: condition_config(c) for c in chosen},
         "random_conditions": random_conditions,
         "width": size[0], "height": size[1], "fps": fps,
         "video": {"encoder": video.CODEC, "pix_fmt": video.PIX_FMT, "preset": video.PRESET,

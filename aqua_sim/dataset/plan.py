@@ -214,13 +214,14 @@ def resolve_inputs(gestures, conditions, random_conditions: int, seed: int):
     return all_gestures, selected, chosen
 
 
-def _gesture_digest(gesture) -> str:
+def gesture_digest(gesture) -> str:
+    """A short hash of a gesture's fields: a resumed run with an edited gesture file is refused."""
     fields = {k: v for k, v in dataclasses.asdict(gesture).items() if k != "path"}
     text = json.dumps(jsonable(fields), sort_keys=True, default=repr)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def _condition_config(condition) -> dict:
+def condition_config(condition) -> dict:
     """A condition's resolved config, without the machine's path to its file."""
     out = jsonable(condition.to_dict())
     if isinstance(out.get("source"), str) and out["source"] != "sampled":
@@ -260,8 +261,8 @@ def resolved_config(
             "numpy": _package_version("numpy"),
         },
         "seed": seed,
-        "messages": {g.id: _gesture_digest(g) for g in gestures},
-        "conditions": {c.id: _condition_config(c) for c in conditions},
+        "messages": {g.id: gesture_digest(g) for g in gestures},
+        "conditions": {c.id: condition_config(c) for c in conditions},
         "random_conditions": random_conditions,
         "instances": instances,
         "width": size[0],
