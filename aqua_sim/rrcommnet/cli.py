@@ -132,84 +132,116 @@ def _check_phases(config, phases: int, checkpoint) -> None:
 
 
 def register(subparsers) -> None:
+    """Adds ``train``, ``evaluate``, ``ensemble``, ``compare`` and ``predict``, one parser
+    builder each."""
+    for build in (
+        _train_parser,
+        _evaluate_parser,
+        _ensemble_parser,
+        _compare_parser,
+        _predict_parser,
+    ):
+        build(subparsers)
+
+
+def _train_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "train",
         help="train RRCommNet on a generated dataset",
         description="Train RRCommNet on a dataset made by generate.py; checkpoints every epoch "
         "into --out (last.pt, best.pt, metrics.jsonl); --resume continues a stopped run.",
     )
-    p.add_argument("--data", required=True, help="dataset folder (holds dataset.json)")
-    p.add_argument("--out", required=True, help="run folder, e.g. runs/cpu-30ep")
-    p.add_argument(
+    _add_run_arguments(p.add_argument_group("the run"))
+    _add_optimiser_arguments(p.add_argument_group("optimisation"))
+    _add_input_arguments(p.add_argument_group("network input and augmentation"))
+    _add_execution_arguments(p.add_argument_group("execution"))
+    p.set_defaults(handler=_train)
+
+
+def _add_run_arguments(g) -> None:
+    """Data, run folder, variant, length, seed, validation and starting weights."""
+    g.add_argument("--data", required=True, help="dataset folder (holds dataset.json)")
+    g.add_argument("--out", required=True, help="run folder, e.g. runs/cpu-30ep")
+    g.add_argument(
         "--model",
         default=_DEFAULT_MODEL,
         choices=MODEL_NAMES,
         help=f"variant (default {_DEFAULT_MODEL}, sized for a CPU)",
     )
-    p.add_argument(
+    g.add_argument(
         "--epochs",
         type=int,
         help="epochs in total (default 30; with --resume, the run's own)",
     )
-    p.add_argument("--batch", type=int, default=8, help="clips per batch (default 8)")
-    p.add_argument(
-        "--accum",
-        type=int,
-        default=1,
-        help="batches per optimizer step (gradient accumulation, default 1)",
-    )
-    p.add_argument(
-        "--lr",
-        type=float,
-        default=None,
-        help="AdamW peak learning rate (default 1e-3 from scratch, 1e-4 with --pretrained or "
-        "--init, the paper's fine-tuning rate)",
-    )
-    p.add_argument(
-        "--weight-decay", type=float, default=0.01, help="AdamW weight decay (default 0.01)"
-    )
-    p.add_argument(
+    g.add_argument(
         "--seed",
         type=int,
         default=0,
         help="seeds the initial weights, the held-out validation waters and every epoch's "
         "order, crops, flips, dropout and masks (default 0)",
     )
-    p.add_argument(
+    g.add_argument(
         "--val",
         default="heldout",
         choices=("heldout", "test", "none"),
         help="validation set for the best checkpoint: held-out training conditions "
         "(default), the test split (optimistic test figures) or none",
     )
-    p.add_argument(
+    g.add_argument(
         "--val-conditions",
         type=int,
         default=2,
         help="training conditions held out for --val heldout (default 2)",
     )
-    p.add_argument(
-        "--crop-scales",
-        type=_scales,
-        default=(1.0, 0.875, 0.75, 0.66),
-        help="multi-scale crop sides as fractions of the short side (default 1,0.875,0.75,0.66)",
+    g.add_argument("--pretrained", help="Kinetics 3D ResNeXt-101 weights (3D-ResNets-PyTorch .pth)")
+    g.add_argument(
+        "--init",
+        metavar="CKPT",
+        help="start from the weights of an aqua-sim checkpoint (last.pt or best.pt of a run of "
+        "the same network, e.g. trained at 64 px and continued here at --crop-px 112), with a "
+        "new optimizer and schedule; default lr then 1e-4",
     )
-    p.add_argument(
-        "--color-jitter",
+    g.add_argument("--resume", action="store_true", help="continue the run in --out from last.pt")
+    g.add_argument(
+        "--stop-after",
+        type=int,
+        metavar="EPOCH",
+        help="stop after this epoch (the schedule still spans --epochs); resume later",
+    )
+
+
+def _add_optimiser_arguments(g) -> None:
+    """Batch, accumulation and AdamW."""
+    g.add_argument("--batch", type=int, default=8, help="clips per batch (default 8)")
+    g.add_argument(
+        "--accum",
+        type=int,
+        default=1,
+        help="batches per optimizer step (gradient accumulation, default 1)",
+    )
+    g.add_argument(
+        "--lr",
         type=float,
-        default=0.0,
-        metavar="S",
-        help="random per-clip tint (contrast, channel gains, brightness up to S, e.g. 0.4) "
-        "against keying on water colour; default 0 (off, the paper's recipe)",
+        default=None,
+        help="AdamW peak learning rate (default 1e-3 from scratch, 1e-4 with --pretrained or "
+        "--init, the paper's fine-tuning rate)",
     )
-    p.add_argument(
+    g.add_argument(
+        "--weight-decay", type=float, default=0.01, help="AdamW weight decay (default 0.01)"
+    )
+
+
+def _add_input_arguments(g) -> None:
+    """What one input of the network is (overriding the variant's defaults), and how training
+    samples vary."""
+    g.add_argument(
         "--input-norm",
         choices=INPUT_NORMS,
         help="input normalisation: dataset (one mean pixel, the paper's) or clip (each input "
         "standardised per colour channel); default: the variant's "
         f"({variant_defaults('input_norm')})",
     )
-    p.add_argument(
+    g.add_argument(
         "--temporal-sampling",
         choices=TEMPORAL_SAMPLINGS,
         help="frames of one input: window (the paper's: num_frames from one window; at test "
@@ -217,7 +249,7 @@ def register(subparsers) -> None:
         "equal segment; one input per clip at test); default: the variant's "
         f"({variant_defaults('temporal_sampling')})",
     )
-    p.add_argument(
+    g.add_argument(
         "--frames",
         type=int,
         metavar="N",
@@ -225,14 +257,14 @@ def register(subparsers) -> None:
         "whole-clip sampling, one per each of N equal segments of the clip. Step time grows "
         "about linearly with N",
     )
-    p.add_argument(
+    g.add_argument(
         "--crop-px",
         type=int,
         metavar="PX",
         help=f"side of the square input crops in pixels; default: the variant's "
         f"({variant_defaults('crop_px')}). Step time grows about with its square",
     )
-    p.add_argument(
+    g.add_argument(
         "--keep-time-stages",
         type=int,
         metavar="N",
@@ -241,37 +273,41 @@ def register(subparsers) -> None:
         "(rrcommnet-cpu at 16 frames: 1 step with 0, 2 with 1, 4 with 2; the later stages "
         "then cost more); default 0, Hara's ResNeXt",
     )
-    p.add_argument("--no-flip", action="store_true", help="no horizontal flips in training")
-    p.add_argument("--no-channels-last", action="store_true", help="keep the default memory layout")
-    _add_runtime_arguments(p)
-    p.add_argument(
+    g.add_argument(
+        "--crop-scales",
+        type=_scales,
+        default=(1.0, 0.875, 0.75, 0.66),
+        help="multi-scale crop sides as fractions of the short side (default 1,0.875,0.75,0.66)",
+    )
+    g.add_argument(
+        "--color-jitter",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="random per-clip tint (contrast, channel gains, brightness up to S, e.g. 0.4) "
+        "against keying on water colour; default 0 (off, the paper's recipe)",
+    )
+    g.add_argument("--no-flip", action="store_true", help="no horizontal flips in training")
+
+
+def _add_execution_arguments(g) -> None:
+    """Where and how fast it runs: precision, device, threads, decoding, memory layout."""
+    _add_runtime_arguments(g)
+    g.add_argument("--no-channels-last", action="store_true", help="keep the default memory layout")
+    g.add_argument(
         "--workers", type=int, default=1, help="DataLoader decoding processes (default 1)"
     )
-    p.add_argument(
+    g.add_argument(
         "--cache-frames",
         action="store_true",
         help="keep decoded clips in memory after the first epoch (with --workers 0; about "
         "1.3 GB for 300 clips at the CPU variant's 64 px, 4 GB at 112 px); said at start, "
         "and refused there when it exceeds the memory available",
     )
-    p.add_argument("--pretrained", help="Kinetics 3D ResNeXt-101 weights (3D-ResNets-PyTorch .pth)")
-    p.add_argument(
-        "--init",
-        metavar="CKPT",
-        help="start from the weights of an aqua-sim checkpoint (last.pt or best.pt of a run of "
-        "the same network, e.g. trained at 64 px and continued here at --crop-px 112), with a "
-        "new optimizer and schedule; default lr then 1e-4",
-    )
-    p.add_argument("--resume", action="store_true", help="continue the run in --out from last.pt")
-    p.add_argument(
-        "--stop-after",
-        type=int,
-        metavar="EPOCH",
-        help="stop after this epoch (the schedule still spans --epochs); resume later",
-    )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(handler=_train)
+    g.add_argument("--no-progress", action="store_true", help="no progress bar")
 
+
+def _evaluate_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "evaluate",
         help="evaluate checkpoints with the paper's 10-crop protocol",
@@ -318,6 +354,8 @@ def register(subparsers) -> None:
     stream_cli.add_stream_arguments(p, for_evaluate=True)
     p.set_defaults(handler=_evaluate)
 
+
+def _ensemble_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "ensemble",
         help="average the per-clip probabilities of saved evaluate reports",
@@ -336,6 +374,8 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, help="report folder for the ensemble")
     p.set_defaults(handler=_ensemble)
 
+
+def _compare_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "compare",
         help="clip-by-clip comparison of saved evaluate reports, with McNemar's test",
@@ -369,6 +409,8 @@ def register(subparsers) -> None:
     )
     p.set_defaults(handler=_compare)
 
+
+def _predict_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "predict",
         help="recognise the message in one clip, or transcribe a video (--stream)",
@@ -395,15 +437,15 @@ def _user_error(exc: Exception) -> int:
     return 2
 
 
-def _train(args: argparse.Namespace) -> int:
-    from aqua_sim.rrcommnet.train import CONFIG_FLAGS, TrainOptions, train
+def train_options(args: argparse.Namespace):
+    """The ``TrainOptions`` that the parsed ``train`` command line asks for."""
+    from aqua_sim.rrcommnet.train import CONFIG_FLAGS, TrainOptions
 
     flag_values = {
         name: getattr(args, flag.removeprefix("--").replace("-", "_"))
         for name, flag in CONFIG_FLAGS.items()
     }
-
-    options = TrainOptions(
+    return TrainOptions(
         data=args.data,
         out=args.out,
         model=args.model,
@@ -431,6 +473,12 @@ def _train(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         model_overrides={name: v for name, v in flag_values.items() if v is not None},
     )
+
+
+def _train(args: argparse.Namespace) -> int:
+    from aqua_sim.rrcommnet.train import train
+
+    options = train_options(args)
     try:
         summary = train(options)
     except (OSError, ValueError) as exc:
