@@ -198,11 +198,11 @@ def test_multiscale_crops_use_the_four_scales():
     assert sizes == {128, 112, 96, 84}  # 1, 0.875, 0.75, 0.66 of the short side
 
 
-def test_color_jitter_tints_each_clip_alike_in_every_frame():
+def test_colour_jitter_tints_each_clip_alike_in_every_frame():
     frame = np.random.default_rng(1).integers(40, 200, (1, 64, 80, 3), dtype=np.uint8)
     frames = np.repeat(frame, 8, axis=0)
     plain = rdata.TrainTransform(crop_px=48)
-    tinted = rdata.TrainTransform(crop_px=48, color_jitter=0.4)
+    tinted = rdata.TrainTransform(crop_px=48, colour_jitter=0.4)
     base = plain(frames, rng=np.random.default_rng(5), flip=False)
     a = tinted(frames, rng=np.random.default_rng(5), flip=False)
     b = tinted(frames, rng=np.random.default_rng(6), flip=False)
@@ -214,7 +214,7 @@ def test_color_jitter_tints_each_clip_alike_in_every_frame():
     # Off, the transform is the old one: same crop for the same generator state.
     torch.testing.assert_close(
         base,
-        rdata.TrainTransform(crop_px=48, color_jitter=0.0)(
+        rdata.TrainTransform(crop_px=48, colour_jitter=0.0)(
             frames, rng=np.random.default_rng(5), flip=False
         ),
     )

@@ -148,11 +148,11 @@ def test_bad_runs_are_refused(dataset_root, tmp_path):
         train(_options(dataset_root, out, epochs=2, lr=0.1, resume=True))
     with pytest.raises(ValueError, match=r"bf16=True \(--bf16\) differs"):
         train(_options(dataset_root, out, epochs=2, bf16=True, resume=True))
-    with pytest.raises(ValueError, match=r"color_jitter=0.4 \(--color-jitter\) differs"):
-        train(_options(dataset_root, out, epochs=2, color_jitter=0.4, resume=True))
+    with pytest.raises(ValueError, match=r"colour_jitter=0.4 \(--colour-jitter\) differs"):
+        train(_options(dataset_root, out, epochs=2, colour_jitter=0.4, resume=True))
     # A checkpoint from before an option existed resumes when the option keeps its default.
     ckpt = load_checkpoint(out / "last.pt")
-    del ckpt["options"]["color_jitter"]
+    del ckpt["options"]["colour_jitter"]
     torch.save(ckpt, out / "last.pt")
     assert train(_options(dataset_root, out, epochs=2, resume=True))["epochs_done"] == 2
     # A run whose variant's defaults have changed since: the differing field is named.
@@ -374,7 +374,7 @@ def test_cli_defaults_are_the_trainers():
     )
     assert TrainOptions(data="d", out="o", lr=args.lr).lr == defaults.lr
     assert args.crop_scales == defaults.crop_scales == rdata.CROP_SCALES
-    assert args.color_jitter == defaults.color_jitter == 0.0
+    assert args.colour_jitter == defaults.colour_jitter == 0.0
     assert (args.val, args.val_conditions, args.workers) == (
         defaults.val,
         defaults.val_conditions,
@@ -384,5 +384,35 @@ def test_cli_defaults_are_the_trainers():
         build_parser().parse_args(["train", "--data", "d", "--out", "o", "--crop-scales", "a,b"])
     with pytest.raises(ValueError, match="--crop-scales"):
         TrainOptions(data="d", out="o", crop_scales=(1.0, 0.1)).validate()
-    with pytest.raises(ValueError, match="--color-jitter"):
-        TrainOptions(data="d", out="o", color_jitter=1.5).validate()
+    with pytest.raises(ValueError, match="--colour-jitter"):
+        TrainOptions(data="d", out="o", colour_jitter=1.5).validate()
+
+
+def test_colour_jitter_has_one_spelling_and_older_commands_and_runs_still_work(
+    dataset_root, tmp_path, capsys
+):
+    from aqua_sim.cli import build_parser, main
+
+    parse = build_parser().parse_args
+    assert (
+        parse(["train", "--data", "d", "--out", "o", "--color-jitter", "0.3"]).colour_jitter == 0.3
+    )
+    assert (
+        parse(["train", "--data", "d", "--out", "o", "--colour-jitter", "0.2"]).colour_jitter == 0.2
+    )
+    with pytest.raises(SystemExit):
+        main(["train", "--help"])
+    shown = capsys.readouterr().out
+    assert "--colour-jitter" in shown and "--color-jitter" not in shown
+    # A run saved before the rename (its options say color_jitter) resumes under the new name,
+    # and a changed tint is still refused.
+    out = tmp_path / "old"
+    train(_options(dataset_root, out, epochs=2, stop_after=1, colour_jitter=0.4))
+    ckpt = torch.load(out / "last.pt", weights_only=True)
+    ckpt["options"]["color_jitter"] = ckpt["options"].pop("colour_jitter")
+    torch.save(ckpt, out / "last.pt")
+    assert load_checkpoint(out / "last.pt")["options"]["colour_jitter"] == 0.4
+    with pytest.raises(ValueError, match=r"colour_jitter=0.0 \(--colour-jitter\) differs .* 0.4"):
+        train(_options(dataset_root, out, resume=True, epochs=None))
+    resumed = train(_options(dataset_root, out, resume=True, epochs=None, colour_jitter=0.4))
+    assert resumed["epochs_done"] == 2

@@ -280,12 +280,20 @@ def _add_input_arguments(g) -> None:
         help="multi-scale crop sides as fractions of the short side (default 1,0.875,0.75,0.66)",
     )
     g.add_argument(
-        "--color-jitter",
+        "--colour-jitter",
         type=float,
         default=0.0,
         metavar="S",
         help="random per-clip tint (contrast, channel gains, brightness up to S, e.g. 0.4) "
         "against keying on water colour; default 0 (off, the paper's recipe)",
+    )
+    # The spelling of older commands, kept working and out of --help.
+    g.add_argument(
+        "--color-jitter",
+        dest="colour_jitter",
+        type=float,
+        default=argparse.SUPPRESS,
+        help=argparse.SUPPRESS,
     )
     g.add_argument("--no-flip", action="store_true", help="no horizontal flips in training")
 
@@ -459,7 +467,7 @@ def train_options(args: argparse.Namespace):
         val_conditions=args.val_conditions,
         flip=not args.no_flip,
         crop_scales=args.crop_scales,
-        color_jitter=args.color_jitter,
+        colour_jitter=args.colour_jitter,
         bf16=args.bf16,
         channels_last=not args.no_channels_last,
         device=args.device,
@@ -483,6 +491,8 @@ def _train(args: argparse.Namespace) -> int:
         summary = train(options)
     except (OSError, ValueError) as exc:
         return _user_error(exc)
+    if summary["rank"] != 0:
+        return 0  # rank 0 reports for all processes
     best = summary["best_val_accuracy"]
     selected = (
         f"best validation accuracy {best:.3f}"

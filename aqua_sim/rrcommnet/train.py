@@ -1,4 +1,5 @@
-"""Train RRCommNet on a generated dataset: seeded, checkpointed every epoch, resumable.
+"""Train RRCommNet on a generated dataset: seeded, checkpointed every epoch, resumable, on one
+process or several (``torchrun``, :mod:`aqua_sim.rrcommnet.distributed`).
 
 A run lives in one folder: ``last.pt`` (model, optimizer, scheduler, epoch, config, class
 names, metrics history), ``best.pt`` (weights of the epoch with the best validation accuracy),
@@ -6,7 +7,8 @@ names, metrics history), ``best.pt`` (weights of the epoch with the best validat
 temporary name and renamed, so a run killed at any moment leaves the last complete epoch, and
 ``resume=True`` continues from it. All randomness of an epoch (order, windows, crops, flips,
 dropout, BERT masks) is drawn from ``(seed, epoch)``, so a resumed run equals an uninterrupted
-one.
+one. With several processes, rank 0 alone writes the folder and prints; each rank trains on its
+share of the epoch's order, and ``batch_size`` is the batch of all of them together.
 
 Validation picks the best checkpoint. By default it holds out ``val_conditions`` whole water
 conditions of the training split (the test split stays unseen, as in the paper's protocol);
@@ -17,9 +19,11 @@ windows, or one input over the whole clip), cheaper than the 10 crops of ``evalu
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -30,118 +34,40 @@ import torch.nn.functional as F
 from torch.utils.data import DataLoader
 from tqdm import tqdm
 
-from aqua_sim.io import atomic_open, write_text
+from aqua_sim.io import write_text
 from aqua_sim.rrcommnet import data as rdata
-from aqua_sim.rrcommnet import runtime
+from aqua_sim.rrcommnet import distributed, runtime
+from aqua_sim.rrcommnet.checkpoint import (  # noqa: F401 - imported from here by callers
+    CHECKPOINT_FORMAT,
+    INPUT_ONLY_FIELDS,
+    atomic_torch_save,
+    check_classes,
+    config_differences,
+    init_from_checkpoint,
+    load_checkpoint,
+    model_from_checkpoint,
+    non_finite_tensors,
+)
+from aqua_sim.rrcommnet.distributed import Processes
 from aqua_sim.rrcommnet.model import (
-    DEFAULT_CPU_VARIANT,
     RRCommNet,
     RRCommNetConfig,
     build_rrcommnet,
     get_config,
     load_pretrained_backbone,
-    torch_load_problem,
+)
+from aqua_sim.rrcommnet.options import (  # noqa: F401 - imported from here by callers
+    CONFIG_FLAGS,
+    DEFAULT_EPOCHS,
+    FINETUNE_LR,
+    SCRATCH_LR,
+    TrainOptions,
+    check_resume,
 )
 
-CHECKPOINT_FORMAT = "aqua-sim-rrcommnet/1"
-# AdamW peak learning rates. The paper's 1e-4 fine-tunes Kinetics weights; from random weights
-# the CPU variant learns several times faster at 1e-3.
-FINETUNE_LR = 1e-4
-SCRATCH_LR = 1e-3
-DEFAULT_EPOCHS = 30
-# Options that define the run: a resume must not change them (it would not continue the run).
-_RUN_DEFINING = (
-    "model",
-    "batch_size",
-    "accum_steps",
-    "lr",
-    "weight_decay",
-    "warmup_frac",
-    "seed",
-    "val",
-    "val_conditions",
-    "flip",
-    "crop_scales",
-    "color_jitter",
-    "bf16",
-    "init",
-)  # model_overrides are checked through the model config they resolve to (``train``)
-
-
-@dataclasses.dataclass
-class TrainOptions:
-    """What ``aqua-sim train`` takes; stored in every checkpoint."""
-
-    data: str
-    out: str
-    model: str = DEFAULT_CPU_VARIANT
-    epochs: int | None = None  # None: DEFAULT_EPOCHS, or with resume the run's own
-    batch_size: int = 8
-    accum_steps: int = 1  # optimizer step every accum_steps batches (effective batch grows)
-    lr: float | None = None  # AdamW peak; None: FINETUNE_LR with --pretrained, else SCRATCH_LR
-    weight_decay: float = 0.01
-    warmup_frac: float = 0.05  # linear warm-up over this fraction of all steps, then cosine
-    seed: int = 0
-    val: str = "heldout"  # "heldout" (val_conditions training conditions), "test" or "none"
-    val_conditions: int = 2
-    flip: bool = True
-    crop_scales: tuple[float, ...] = rdata.CROP_SCALES  # of the short side, drawn per clip
-    color_jitter: float = 0.0  # per-clip tint strength (rdata.color_jitter); 0: the paper's recipe
-    # CPU: bfloat16 autocast where the CPU has it natively (CUDA: always AMP). Off by default:
-    # with torch 2.13's oneDNN it diverged or crashed on an AVX-512 BF16 AMD EPYC (Zen 4).
-    bf16: bool = False
-    channels_last: bool = True
-    device: str = "auto"
-    workers: int = 1
-    cache_frames: bool = False  # keep decoded clips in memory (needs workers=0)
-    threads: int = 0  # torch CPU threads; 0: torch's default (one per core)
-    pretrained: str | None = None
-    init: str | None = None  # an aqua-sim checkpoint whose weights the run starts from
-    resume: bool = False
-    stop_after: int | None = None  # end this invocation after that epoch (resume later)
-    progress: bool = True
-    model_overrides: dict = dataclasses.field(default_factory=dict)  # RRCommNetConfig fields
-
-    def __post_init__(self) -> None:
-        if self.lr is None:
-            self.lr = FINETUNE_LR if self.pretrained or self.init else SCRATCH_LR
-
-    def validate(self) -> None:
-        checks = [
-            (
-                self.epochs is None or self.epochs >= 1,
-                f"--epochs must be at least 1, got {self.epochs}",
-            ),
-            (self.batch_size >= 1, f"--batch must be at least 1, got {self.batch_size}"),
-            (self.accum_steps >= 1, f"--accum must be at least 1, got {self.accum_steps}"),
-            (self.lr > 0, f"--lr must be positive, got {self.lr}"),
-            (self.workers >= 0, f"--workers must be non-negative, got {self.workers}"),
-            (not (self.cache_frames and self.workers), "--cache-frames needs --workers 0"),
-            (not (self.pretrained and self.init), "--pretrained and --init exclude each other"),
-            (
-                self.val in ("heldout", "test", "none"),
-                f"--val must be heldout, test or none, got {self.val!r}",
-            ),
-            (
-                len(self.crop_scales) > 0 and all(0.3 <= c <= 1.0 for c in self.crop_scales),
-                f"--crop-scales must lie in [0.3, 1], got {self.crop_scales}",
-            ),
-            (
-                0.0 <= self.color_jitter < 1.0,
-                f"--color-jitter must lie in [0, 1), got {self.color_jitter}",
-            ),
-            (
-                0.0 <= self.warmup_frac < 1.0,
-                f"warmup_frac must lie in [0, 1), got {self.warmup_frac}",
-            ),
-        ]
-        for ok, message in checks:
-            if not ok:
-                raise ValueError(message)
-
-
-# ---------------------------------------------------------------------------------------------
-# Checkpoints.
+# A folder: every rank appends the sample keys of each epoch it trains on to
+# samples-rank<R>.jsonl there (for checking how the ranks shared the epochs).
+SAMPLE_LOG_ENV = "AQUA_SIM_SAMPLE_LOG"
 
 
 class TrainingDiverged(ValueError):
@@ -150,100 +76,6 @@ class TrainingDiverged(ValueError):
 
 def _restart_advice(amp_dtype) -> str:
     return "Start again with a lower --lr" + (" or without --bf16" if amp_dtype else "")
-
-
-def atomic_torch_save(obj, path: Path) -> None:
-    """``torch.save`` through the dataset writer's atomic open: a torn write keeps the old file."""
-    with atomic_open(path, "wb") as f:
-        torch.save(obj, f)
-
-
-def load_checkpoint(path: str | Path) -> dict:
-    """A checkpoint of this trainer (``last.pt`` or ``best.pt``), loaded with weights_only."""
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"checkpoint not found: {path}")
-    try:
-        ckpt = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:
-        raise ValueError(f"cannot read checkpoint {path}: {torch_load_problem(exc)}") from exc
-    if not isinstance(ckpt, dict) or ckpt.get("format") != CHECKPOINT_FORMAT:
-        raise ValueError(f"{path} is not an aqua-sim RRCommNet checkpoint")
-    return ckpt
-
-
-def non_finite_tensors(state: dict) -> list[str]:
-    """Names of the floating-point tensors of a state dict that hold NaN or infinite values."""
-    return [
-        name
-        for name, value in state.items()
-        if torch.is_tensor(value) and value.is_floating_point() and not value.isfinite().all()
-    ]
-
-
-def model_from_checkpoint(
-    ckpt: dict, path: str | Path = "checkpoint"
-) -> tuple[RRCommNet, list[str]]:
-    """The trained network (eval mode, CPU) and its class names; refuses NaN weights."""
-    broken = non_finite_tensors(ckpt["model"])
-    if broken:
-        raise ValueError(
-            f"{path}: {len(broken)} weight tensors hold NaN or infinite values (first "
-            f"{broken[0]}): the run that wrote it diverged"
-        )
-    config = RRCommNetConfig.from_dict(ckpt["config"])
-    model = build_rrcommnet(config=config)
-    model.load_state_dict(ckpt["model"])
-    return model.eval(), list(ckpt["class_names"])
-
-
-def check_classes(ckpt_classes, dataset: rdata.GestureDataset, ckpt_path) -> None:
-    """Refuse a dataset whose classes (names or order) differ from the checkpoint's."""
-    if list(ckpt_classes) != list(dataset.classes):
-        raise rdata.DatasetError(
-            f"classes of {dataset.root / 'classInd.txt'} {list(dataset.classes)} differ from those "
-            f"the checkpoint {ckpt_path} was trained on {list(ckpt_classes)}"
-        )
-
-
-# Config fields that shape no tensor of the network: a run may start from a checkpoint's weights
-# with other values of these (e.g. trained at 64 px, continued at 112 px).
-INPUT_ONLY_FIELDS = (
-    "crop_px",
-    "input_norm",
-    "temporal_sampling",
-    "frame_step",
-    "dropout",
-    "mask_prob",
-    "mask_keep_one",
-)
-
-
-def config_differences(
-    ours: RRCommNetConfig, theirs: RRCommNetConfig, *, label: str, ignore=()
-) -> list[str]:
-    """The fields where two model configs differ, as ``name=ours (label: theirs)``."""
-    return [
-        f"{f.name}={getattr(ours, f.name)!r} ({label}: {getattr(theirs, f.name)!r})"
-        for f in dataclasses.fields(RRCommNetConfig)
-        if f.name not in ignore and getattr(ours, f.name) != getattr(theirs, f.name)
-    ]
-
-
-def init_from_checkpoint(model: RRCommNet, path: str | Path, dataset: rdata.GestureDataset) -> dict:
-    """Load an earlier run's weights into ``model``, which must be the same network (its
-    input may differ, ``INPUT_ONLY_FIELDS``); returns the checkpoint."""
-    ckpt = load_checkpoint(path)
-    check_classes(ckpt["class_names"], dataset, path)
-    then = RRCommNetConfig.from_dict(ckpt["config"])
-    differ = config_differences(model.config, then, label="checkpoint", ignore=INPUT_ONLY_FIELDS)
-    if differ:
-        raise ValueError(
-            f"--init {path}: its network differs from this run's in {', '.join(differ)}; only "
-            f"{', '.join(INPUT_ONLY_FIELDS)} may change (pass the checkpoint's --model, --frames)"
-        )
-    model.load_state_dict(ckpt["model"])
-    return ckpt
 
 
 # ---------------------------------------------------------------------------------------------
@@ -282,9 +114,11 @@ def warmup_cosine(total_steps: int, warmup_frac: float):
     return factor
 
 
-def epoch_generator_seed(seed: int, epoch: int) -> int:
-    """Torch seed of one epoch (dropout, BERT masks), a pure function of the run seed."""
-    return int(np.random.SeedSequence([seed, epoch, 3]).generate_state(1)[0])
+def epoch_generator_seed(seed: int, epoch: int, rank: int = 0) -> int:
+    """Torch seed of one epoch (dropout, BERT masks) on one rank, a pure function of the run
+    seed; rank 0's is what a single process uses."""
+    entropy = [seed, epoch, 3] if rank == 0 else [seed, epoch, 3, rank]
+    return int(np.random.SeedSequence(entropy).generate_state(1)[0])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -303,8 +137,9 @@ def train_one_epoch(
     accum_steps: int,
     progress: bool,
     epoch: int,
+    processes: Processes = distributed.ONE_PROCESS,
 ) -> dict:
-    """One pass over the loader; returns loss, accuracy and timing."""
+    """One pass over the loader; returns loss and accuracy over all ranks, and timing."""
     model.train()
     total_loss, correct, seen, steps, step_time_s = 0.0, 0, 0, 0, 0.0
     num_batches = len(loader)
@@ -315,28 +150,39 @@ def train_one_epoch(
         clips, labels = clips.to(device, non_blocking=True), labels.to(device)
         # Batches of a group count equally; the last group of an epoch may be short.
         group = min(accum_steps, num_batches - (i // accum_steps) * accum_steps)
-        with runtime.autocast(device, amp_dtype):
-            logits = model(clips)
-            loss = F.cross_entropy(logits.float(), labels)
-        loss_value = float(loss.detach())  # the one host sync of the step
-        if not math.isfinite(loss_value):
-            raise TrainingDiverged(
-                f"training diverged: the loss became {loss_value:g} at epoch {epoch}, batch "
-                f"{i + 1} of {num_batches} ({amp_dtype or torch.float32}); nothing of this epoch "
-                f"was saved, so last.pt and best.pt hold earlier epochs only. "
-                f"{_restart_advice(amp_dtype)}"
-            )
-        scaler.scale(loss / group).backward()
-        if (i + 1) % accum_steps == 0 or i + 1 == num_batches:
+        stepping = (i + 1) % accum_steps == 0 or i + 1 == num_batches
+        # DDP averages gradients at the backward of the group's last batch only.
+        local = processes.distributed and not stepping
+        with model.no_sync() if local else contextlib.nullcontext():
+            with runtime.autocast(device, amp_dtype):
+                logits = model(clips)
+                loss = F.cross_entropy(logits.float(), labels)
+            loss_value = float(loss.detach())  # the one host sync of the step
+            right = int((logits.argmax(1) == labels).sum())
+            batch = len(labels)
+            if processes.distributed:  # every rank sees the same figures, and stops alike
+                loss_sum, right, batch = distributed.all_sum(
+                    [loss_value * batch, right, batch], processes, device
+                )
+                loss_value, right, batch = loss_sum / batch, int(right), int(batch)
+            if not math.isfinite(loss_value):
+                raise TrainingDiverged(
+                    f"training diverged: the loss became {loss_value:g} at epoch {epoch}, batch "
+                    f"{i + 1} of {num_batches} ({amp_dtype or torch.float32}); nothing of this "
+                    f"epoch was saved, so last.pt and best.pt hold earlier epochs only. "
+                    f"{_restart_advice(amp_dtype)}"
+                )
+            scaler.scale(loss / group).backward()
+        if stepping:
             scaler.step(optimizer)
             scaler.update()
             optimizer.zero_grad(set_to_none=True)
             scheduler.step()
             steps += 1
         step_time_s += time.perf_counter() - t0
-        total_loss += loss_value * len(labels)
-        correct += int((logits.argmax(1) == labels).sum())
-        seen += len(labels)
+        total_loss += loss_value * batch
+        correct += right
+        seen += batch
         bar.set_postfix(loss=f"{total_loss / seen:.3f}", acc=f"{correct / seen:.2f}")
     bar.close()
     return {
@@ -349,14 +195,24 @@ def train_one_epoch(
 
 @torch.no_grad()
 def validate(
-    model, records, *, config: RRCommNetConfig, device, amp_dtype, workers: int, cache=None
+    model,
+    records,
+    *,
+    config: RRCommNetConfig,
+    device,
+    amp_dtype,
+    workers: int,
+    cache=None,
+    processes: Processes = distributed.ONE_PROCESS,
 ) -> float:
-    """Accuracy over ``records``: centre crop of every test input of a clip, scores averaged."""
+    """Accuracy over ``records``: centre crop of every test input of a clip, scores averaged.
+    With several processes each scores every world_size-th clip and the counts are summed."""
     if not records:
         return float("nan")
     model.eval()
+    share = records[processes.rank :: processes.world_size]
     loader = DataLoader(
-        rdata.WholeClips(records, crop_px=config.crop_px, cache=cache),
+        rdata.WholeClips(share, crop_px=config.crop_px, cache=cache),
         batch_size=None,
         num_workers=0 if cache is not None else workers,
         worker_init_fn=rdata.worker_init,
@@ -370,54 +226,28 @@ def validate(
         with runtime.autocast(device, amp_dtype):
             scores = model(batch).float().mean(0)
         correct += int(scores.argmax()) == int(label)
-    return correct / len(records)
+    correct, total = distributed.all_sum([correct, len(share)], processes, device)
+    return correct / total
 
 
 # ---------------------------------------------------------------------------------------------
-# The run.
+# Checks before a run starts.
 
 
-# Command-line flags of the run-defining options whose flag is not --<name with dashes>.
-_FLAGS = {
-    "batch_size": "--batch",
-    "accum_steps": "--accum",
-    "flip": "--no-flip",
-    "bf16": "--bf16",
-    "warmup_frac": "no flag: TrainOptions.warmup_frac",
-}
-
-
-def _flag(name: str) -> str:
-    return _FLAGS.get(name, "--" + name.replace("_", "-"))
-
-
-def _check_resume(options: TrainOptions, ckpt: dict, path: Path) -> None:
-    stored = ckpt["options"]
-    defaults = {f.name: f.default for f in dataclasses.fields(TrainOptions)}
-    for name in _RUN_DEFINING:  # an option newer than the checkpoint had its default then
-        then = stored.get(name, defaults[name])
-        if then != getattr(options, name):
-            raise ValueError(
-                f"cannot resume {path}: {name}={getattr(options, name)!r} ({_flag(name)}) "
-                f"differs from the run's {then!r}; resume with the run's options or start a new "
-                f"--out"
-            )
-    if options.epochs < ckpt["epoch"]:
-        raise ValueError(
-            f"cannot resume {path}: it has {ckpt['epoch']} epochs, --epochs is {options.epochs}"
-        )
-
-
-def check_cache_fits(dataset, records, *, crop_px: int) -> None:
-    """Before any clip is decoded: say what ``--cache-frames`` will hold, and refuse it when
-    that alone exceeds the memory available now (an out-of-memory kill would come only after
-    the first epoch's decoding, many minutes in)."""
+def check_cache_fits(dataset, records, *, crop_px: int, copies: int = 1) -> None:
+    """Before any clip is decoded: say what ``--cache-frames`` will hold (``copies`` times: one
+    per process of this machine), and refuse it when that exceeds the memory available now (an
+    out-of-memory kill would come only after the first epoch's decoding, many minutes in)."""
     width, height = dataset.info.get("width"), dataset.info.get("height")
     if not (isinstance(width, int) and isinstance(height, int)):
         return  # not written by generate.py: the frame size is not known before decoding
-    need = rdata.FrameCache.expected_nbytes(records, width=width, height=height, crop_px=crop_px)
+    need = copies * rdata.FrameCache.expected_nbytes(
+        records, width=width, height=height, crop_px=crop_px
+    )
     free = runtime.available_memory_bytes()
     where = f"{len(records)} clips of {dataset.root} at {crop_px} px"
+    if copies > 1:
+        where += f", once in each of {copies} processes"
     if free is not None and need > free:
         raise ValueError(
             f"--cache-frames: the decoded frames of {where} need about {_size(need)}, but "
@@ -432,17 +262,6 @@ def _size(nbytes: int) -> str:
     return f"{nbytes / 1e9:.1f} GB" if nbytes >= 1e8 else f"{nbytes / 1e6:.1f} MB"
 
 
-# Model config fields that `aqua-sim train` options set, and those options (cli.py reads them
-# into model_overrides; a refused resume names them).
-CONFIG_FLAGS = {
-    "num_frames": "--frames",
-    "crop_px": "--crop-px",
-    "input_norm": "--input-norm",
-    "temporal_sampling": "--temporal-sampling",
-    "keep_time_stages": "--keep-time-stages",
-}
-
-
 def _check_model_flags(options: TrainOptions) -> None:
     """Refuse bad --frames / --crop-px / ... before anything is read, naming the flag."""
     try:
@@ -453,6 +272,15 @@ def _check_model_flags(options: TrainOptions) -> None:
             if message.startswith(name):
                 message = flag + message[len(name) :]
         raise ValueError(message) from None
+
+
+def _check_batch_splits(options: TrainOptions, processes: Processes) -> None:
+    if options.batch_size % processes.world_size:
+        raise ValueError(
+            f"--batch {options.batch_size} is the batch of all {processes.world_size} processes "
+            f"together and must split evenly among them: pass a multiple of "
+            f"{processes.world_size}"
+        )
 
 
 # Config fields a resumed run keeps from its checkpoint whatever the variant now says: they
@@ -486,13 +314,49 @@ def _resumed_config(
     return config
 
 
-def train(options: TrainOptions) -> dict:
-    """Run (or resume) training as ``options`` say; returns a summary of the run."""
-    options.validate()
-    _check_model_flags(options)
-    out = Path(options.out)
-    last_path, best_path = out / "last.pt", out / "best.pt"
-    metrics_path = out / "metrics.jsonl"
+# ---------------------------------------------------------------------------------------------
+# The run: set-up, resume, loop.
+
+
+@dataclasses.dataclass
+class TrainingRun:
+    """A run as ``_set_up`` made it: what the loop reads, and the state it carries on."""
+
+    options: TrainOptions
+    processes: Processes
+    dataset: rdata.GestureDataset
+    train_records: list
+    val_records: list
+    config: RRCommNetConfig
+    device: torch.device
+    amp_dtype: torch.dtype | None
+    net: RRCommNet  # the bare network: what is saved
+    model: torch.nn.Module  # what the loop calls: ``net``, or its DDP wrapper
+    optimizer: torch.optim.Optimizer
+    scheduler: torch.optim.lr_scheduler.LRScheduler
+    scaler: torch.amp.GradScaler
+    sampler: rdata.EpochSampler
+    loader: DataLoader
+    cache: rdata.FrameCache | None
+    checkpoint: dict | None  # last.pt of the run resumed, else None
+    start_epoch: int = 0
+    best_val: float = -1.0
+    history: list = dataclasses.field(default_factory=list)
+
+    @property
+    def out(self) -> Path:
+        return Path(self.options.out)
+
+    def say(self, text: str) -> None:
+        """A line on stderr, from rank 0 only."""
+        if self.processes.is_main:
+            print(text, file=sys.stderr)
+
+
+def _check_run_folder(options: TrainOptions) -> None:
+    """Refuse to overwrite a run, or to resume one that is not there. Every rank checks before
+    it joins the others, so none can see a file rank 0 has just written."""
+    last_path = Path(options.out) / "last.pt"
     if last_path.exists() and not options.resume:
         raise FileExistsError(
             f"{last_path} exists: pass --resume to continue it, or choose a new --out"
@@ -500,55 +364,73 @@ def train(options: TrainOptions) -> dict:
     if options.resume and not last_path.exists():
         raise FileNotFoundError(f"--resume: no checkpoint {last_path} to resume from")
 
+
+def _initial_network(options, config, dataset, say) -> RRCommNet:
+    """Fresh weights (seeded), Kinetics weights (``--pretrained``) or a run's (``--init``)."""
+    model = build_rrcommnet(config=config)
+    if options.pretrained and not options.resume:
+        report = load_pretrained_backbone(model, options.pretrained)
+        say(
+            f"pretrained backbone: {len(report['loaded'])} tensors loaded, "
+            f"{len(report['skipped'])} skipped (classifier, replaced last block)"
+        )
+    if options.init and not options.resume:
+        then = init_from_checkpoint(model, options.init, dataset)
+        say(
+            f"initial weights from {options.init} (epoch {then['epoch']}, "
+            f"{then['config']['crop_px']} px; this run {config.crop_px} px)"
+        )
+    return model
+
+
+def _set_up(options: TrainOptions, processes: Processes, device: torch.device) -> TrainingRun:
+    """Everything the loop needs: data, network, optimizer, schedule, loader."""
+    say = (lambda text: print(text, file=sys.stderr)) if processes.is_main else (lambda _: None)
     runtime.tune_glibc_malloc()
     runtime.set_threads(options.threads)
     torch.manual_seed(options.seed)
     dataset = rdata.open_dataset(options.data)
     train_records, val_records = split_train_val(dataset, options)
     config = get_config(options.model, num_classes=len(dataset.classes), **options.model_overrides)
-    device = runtime.pick_device(options.device)
     amp_dtype = runtime.autocast_dtype(device, cpu_bf16=options.bf16)
     if device.type == "cpu" and options.bf16 and amp_dtype is None:
-        print(
+        say(
             "this CPU has no native bfloat16 (AVX-512 BF16 or AMX), where float32 is faster: "
-            "training in float32",
-            file=sys.stderr,
+            "training in float32"
         )
     ckpt = None
     if options.epochs is None and not options.resume:
         options.epochs = DEFAULT_EPOCHS
     if options.resume:
+        last_path = Path(options.out) / "last.pt"
         ckpt = load_checkpoint(last_path)
         if options.epochs is None:  # a bare --resume continues the run's own schedule
             options.epochs = ckpt["options"].get("epochs", DEFAULT_EPOCHS)
-        _check_resume(options, ckpt, last_path)
+        check_resume(options, ckpt["options"], epochs_done=ckpt["epoch"], path=last_path)
         check_classes(ckpt["class_names"], dataset, last_path)
         config = _resumed_config(config, ckpt, last_path, model_name=options.model)
 
-    model = build_rrcommnet(config=config)
-    if options.pretrained and not options.resume:
-        report = load_pretrained_backbone(model, options.pretrained)
-        print(
-            f"pretrained backbone: {len(report['loaded'])} tensors loaded, "
-            f"{len(report['skipped'])} skipped (classifier, replaced last block)",
-            file=sys.stderr,
-        )
-    if options.init and not options.resume:
-        then = init_from_checkpoint(model, options.init, dataset)
-        print(
-            f"initial weights from {options.init} (epoch {then['epoch']}, "
-            f"{then['config']['crop_px']} px; this run {config.crop_px} px)",
-            file=sys.stderr,
-        )
-    model = runtime.prepare_model(model, device, channels_last=options.channels_last)
+    net = _initial_network(options, config, dataset, say)
+    net = runtime.prepare_model(net, device, channels_last=options.channels_last)
     optimizer = torch.optim.AdamW(
-        model.parameters(), lr=options.lr, weight_decay=options.weight_decay
+        net.parameters(), lr=options.lr, weight_decay=options.weight_decay
     )
 
-    sampler = rdata.EpochSampler(len(train_records), seed=options.seed)
+    sampler = rdata.EpochSampler(
+        len(train_records),
+        seed=options.seed,
+        shard=processes.rank,
+        num_shards=processes.world_size,
+    )
     cache = None
     if options.cache_frames:
-        check_cache_fits(dataset, train_records + val_records, crop_px=config.crop_px)
+        if processes.is_main or processes.local_rank == 0:
+            check_cache_fits(
+                dataset,
+                train_records + val_records,
+                crop_px=config.crop_px,
+                copies=processes.local_world_size,
+            )
         cache = rdata.FrameCache(crop_px=config.crop_px)
     train_set = rdata.TrainClips.for_model(
         train_records,
@@ -558,11 +440,11 @@ def train(options: TrainOptions) -> dict:
         flip=options.flip,
         cache=cache,
         crop_scales=options.crop_scales,
-        color_jitter=options.color_jitter,
+        colour_jitter=options.colour_jitter,
     )
     loader = DataLoader(
         train_set,
-        batch_size=options.batch_size,
+        batch_size=options.batch_size // processes.world_size,
         sampler=sampler,
         num_workers=options.workers,
         worker_init_fn=rdata.worker_init,
@@ -575,126 +457,202 @@ def train(options: TrainOptions) -> dict:
         optimizer, warmup_cosine(steps_per_epoch * options.epochs, options.warmup_frac)
     )
     scaler = torch.amp.GradScaler(device.type, enabled=amp_dtype == torch.float16)
+    return TrainingRun(
+        options=options,
+        processes=processes,
+        dataset=dataset,
+        train_records=train_records,
+        val_records=val_records,
+        config=config,
+        device=device,
+        amp_dtype=amp_dtype,
+        net=net,
+        model=net,
+        optimizer=optimizer,
+        scheduler=scheduler,
+        scaler=scaler,
+        sampler=sampler,
+        loader=loader,
+        cache=cache,
+        checkpoint=ckpt,
+    )
 
-    start_epoch, best_val, history = 0, -1.0, []
-    if ckpt is not None:
-        model.load_state_dict(ckpt["model"])
-        optimizer.load_state_dict(ckpt["optimizer"])
-        scheduler.load_state_dict(ckpt["scheduler"])
-        if ckpt.get("scaler"):
-            scaler.load_state_dict(ckpt["scaler"])
-        start_epoch, best_val, history = (
-            ckpt["epoch"],
-            ckpt["best_val_accuracy"],
-            list(ckpt["history"]),
-        )
-    options_dict = dataclasses.asdict(options)
-    write_text(out / "options.json", json.dumps(options_dict, indent=2) + "\n")
-    # The metrics file is rewritten from the checkpoint's history: no duplicate or lost lines.
-    write_text(metrics_path, "".join(json.dumps(h) + "\n" for h in history))
 
-    val_waters = sorted({r.condition for r in val_records})
+def _resume(run: TrainingRun) -> None:
+    """Load the weights, optimizer, schedule and history of the run's ``last.pt``."""
+    ckpt = run.checkpoint
+    run.net.load_state_dict(ckpt["model"])
+    run.optimizer.load_state_dict(ckpt["optimizer"])
+    run.scheduler.load_state_dict(ckpt["scheduler"])
+    if ckpt.get("scaler"):
+        run.scaler.load_state_dict(ckpt["scaler"])
+    run.start_epoch, run.best_val = ckpt["epoch"], ckpt["best_val_accuracy"]
+    run.history = list(ckpt["history"])
+
+
+def _announce(run: TrainingRun) -> None:
+    """Write options.json and the metrics so far (rank 0), and say what the run will do."""
+    options = run.options
+    if run.processes.is_main:
+        options_text = json.dumps(dataclasses.asdict(options), indent=2) + "\n"
+        write_text(run.out / "options.json", options_text)
+        # The metrics file is rewritten from the checkpoint's history: no duplicate or lost lines.
+        write_text(run.out / "metrics.jsonl", "".join(json.dumps(h) + "\n" for h in run.history))
+    val_waters = sorted({r.condition for r in run.val_records})
     validating = (
-        f"validating on {len(val_records)} clips of {', '.join(val_waters)}"
-        if val_records
+        f"validating on {len(run.val_records)} clips of {', '.join(val_waters)}"
+        if run.val_records
         else "no validation"
     )
     epochs = (
-        f"epochs {start_epoch + 1}-{options.epochs}"
-        if start_epoch < options.epochs
+        f"epochs {run.start_epoch + 1}-{options.epochs}"
+        if run.start_epoch < options.epochs
         else f"all {options.epochs} epochs already done (a larger --epochs continues it)"
     )
-    print(
-        f"training {options.model} ({sum(p.numel() for p in model.parameters()):,} parameters) on "
-        f"{len(train_records)} clips, {validating}; device {device}, "
-        f"precision {amp_dtype or torch.float32}; {epochs}",
-        file=sys.stderr,
-    )
-    last_epoch = (
-        options.epochs if options.stop_after is None else min(options.epochs, options.stop_after)
-    )
-    for epoch in range(start_epoch + 1, last_epoch + 1):
-        t0 = time.perf_counter()
-        sampler.set_epoch(epoch)
-        torch.manual_seed(epoch_generator_seed(options.seed, epoch))
-        stats = train_one_epoch(
-            model,
-            loader,
-            optimizer,
-            scheduler,
-            device=device,
-            amp_dtype=amp_dtype,
-            scaler=scaler,
-            accum_steps=options.accum_steps,
-            progress=options.progress,
-            epoch=epoch,
+    where = f"device {run.device}"
+    if run.processes.distributed:
+        per_rank = options.batch_size // run.processes.world_size
+        where = (
+            f"{run.processes.world_size} processes on {run.device.type} (each batch of "
+            f"{options.batch_size}: {per_rank} per process)"
         )
-        val_acc = validate(
-            model,
-            val_records,
-            config=config,
-            device=device,
-            amp_dtype=amp_dtype,
-            workers=options.workers,
-            cache=cache,
+    run.say(
+        f"training {options.model} ({sum(p.numel() for p in run.net.parameters()):,} parameters) "
+        f"on {len(run.train_records)} clips, {validating}; {where}, "
+        f"precision {run.amp_dtype or torch.float32}; {epochs}"
+    )
+
+
+def _log_samples(run: TrainingRun, epoch: int) -> None:
+    """With ``AQUA_SIM_SAMPLE_LOG`` set, record the sample keys this rank trains on."""
+    folder = os.environ.get(SAMPLE_LOG_ENV)
+    if not folder:
+        return
+    Path(folder).mkdir(parents=True, exist_ok=True)
+    line = {"epoch": epoch, "rank": run.processes.rank, "indices": [i for _, i in run.sampler]}
+    with open(Path(folder) / f"samples-rank{run.processes.rank}.jsonl", "a") as f:
+        f.write(json.dumps(line) + "\n")
+
+
+def _train_epoch(run: TrainingRun, epoch: int) -> dict:
+    """One epoch and its validation; returns its metrics line."""
+    t0 = time.perf_counter()
+    run.sampler.set_epoch(epoch)
+    _log_samples(run, epoch)
+    torch.manual_seed(epoch_generator_seed(run.options.seed, epoch, run.processes.rank))
+    stats = train_one_epoch(
+        run.model,
+        run.loader,
+        run.optimizer,
+        run.scheduler,
+        device=run.device,
+        amp_dtype=run.amp_dtype,
+        scaler=run.scaler,
+        accum_steps=run.options.accum_steps,
+        progress=run.options.progress and run.processes.is_main,
+        epoch=epoch,
+        processes=run.processes,
+    )
+    distributed.share_buffers(run.net, run.processes)
+    val_acc = validate(
+        run.net,
+        run.val_records,
+        config=run.config,
+        device=run.device,
+        amp_dtype=run.amp_dtype,
+        workers=run.options.workers,
+        cache=run.cache,
+        processes=run.processes,
+    )
+    validating = bool(run.val_records)
+    improved = val_acc > run.best_val if validating else True  # no validation: latest is best
+    if improved and validating:
+        run.best_val = val_acc
+    return {
+        "epoch": epoch,
+        **stats,
+        "val_accuracy": val_acc if validating else None,
+        "lr": run.scheduler.get_last_lr()[0],
+        "epoch_time_s": time.perf_counter() - t0,
+        "clips_per_s": len(run.train_records) / max(stats["compute_time_s"], 1e-9),
+        "best": improved,
+    }
+
+
+def _save_epoch(run: TrainingRun, line: dict) -> None:
+    """Refuse broken weights (every rank), then write best.pt, last.pt, metrics (rank 0)."""
+    epoch = line["epoch"]
+    run.history.append(line)
+    model_state = {k: v.detach().cpu().contiguous() for k, v in run.net.state_dict().items()}
+    broken = non_finite_tensors(model_state)
+    if broken:
+        raise TrainingDiverged(
+            f"training diverged: after epoch {epoch} {len(broken)} weight tensors hold NaN or "
+            f"infinite values (first {broken[0]}); this epoch was not saved. "
+            f"{_restart_advice(run.amp_dtype)}"
         )
-        improved = bool(val_records) and val_acc > best_val
-        if not val_records:  # nothing to select on: the latest epoch is the best
-            improved = True
-        best_val = val_acc if improved and val_records else best_val
-        line = {
-            "epoch": epoch,
-            **stats,
-            "val_accuracy": val_acc if val_records else None,
-            "lr": scheduler.get_last_lr()[0],
-            "epoch_time_s": time.perf_counter() - t0,
-            "clips_per_s": len(train_records) / max(stats["compute_time_s"], 1e-9),
-            "best": improved,
-        }
-        history.append(line)
+    if run.processes.is_main:
         state = {
             "format": CHECKPOINT_FORMAT,
-            "config": config.to_dict(),
-            "class_names": list(dataset.classes),
-            "options": options_dict,
+            "config": run.config.to_dict(),
+            "class_names": list(run.dataset.classes),
+            "options": dataclasses.asdict(run.options),
             "epoch": epoch,
-            "best_val_accuracy": best_val,
+            "best_val_accuracy": run.best_val,
         }
-        model_state = {k: v.detach().cpu().contiguous() for k, v in model.state_dict().items()}
-        broken = non_finite_tensors(model_state)
-        if broken:
-            raise TrainingDiverged(
-                f"training diverged: after epoch {epoch} {len(broken)} weight tensors hold NaN or "
-                f"infinite values (first {broken[0]}); this epoch was not saved. "
-                f"{_restart_advice(amp_dtype)}"
-            )
-        if improved:  # best first: a kill between the two writes only repeats this epoch
+        if line["best"]:  # best first: a kill between the two writes only repeats this epoch
             atomic_torch_save(
-                {**state, "model": model_state, "val_accuracy": line["val_accuracy"]}, best_path
+                {**state, "model": model_state, "val_accuracy": line["val_accuracy"]},
+                run.out / "best.pt",
             )
         atomic_torch_save(
             {
                 **state,
                 "model": model_state,
-                "optimizer": optimizer.state_dict(),
-                "scheduler": scheduler.state_dict(),
-                "scaler": scaler.state_dict() if scaler.is_enabled() else None,
-                "history": history,
+                "optimizer": run.optimizer.state_dict(),
+                "scheduler": run.scheduler.state_dict(),
+                "scaler": run.scaler.state_dict() if run.scaler.is_enabled() else None,
+                "history": run.history,
             },
-            last_path,
+            run.out / "last.pt",
         )
-        with open(metrics_path, "a") as f:
+        with open(run.out / "metrics.jsonl", "a") as f:
             f.write(json.dumps(line) + "\n")
-        val_text = f"{val_acc:.3f}" if val_records else "-"
-        print(
-            f"epoch {epoch}/{options.epochs}: loss {stats['train_loss']:.4f} train acc "
-            f"{stats['train_accuracy']:.3f} val acc {val_text} ({line['epoch_time_s']:.1f} s)"
-            f"{' *' if improved else ''}",
-            file=sys.stderr,
-        )
+    val_text = f"{line['val_accuracy']:.3f}" if run.val_records else "-"
+    run.say(
+        f"epoch {epoch}/{run.options.epochs}: loss {line['train_loss']:.4f} train acc "
+        f"{line['train_accuracy']:.3f} val acc {val_text} ({line['epoch_time_s']:.1f} s)"
+        f"{' *' if line['best'] else ''}"
+    )
+
+
+def train(options: TrainOptions) -> dict:
+    """Run (or resume) training as ``options`` say, on this process and the others torchrun
+    started with it; returns a summary of the run."""
+    options.validate()
+    _check_model_flags(options)
+    processes = distributed.from_environment()
+    _check_batch_splits(options, processes)
+    _check_run_folder(options)
+    device = distributed.pick_device(processes, options.device)
+    distributed.start(processes, device)
+    try:
+        run = _set_up(options, processes, device)
+        if run.checkpoint is not None:
+            _resume(run)
+        run.model = distributed.wrap(run.net, processes, device)
+        _announce(run)
+        last_epoch = options.epochs
+        if options.stop_after is not None:
+            last_epoch = min(options.epochs, options.stop_after)
+        for epoch in range(run.start_epoch + 1, last_epoch + 1):
+            _save_epoch(run, _train_epoch(run, epoch))
+    finally:
+        distributed.stop(processes)
     return {
-        "out": str(out),
-        "epochs_done": history[-1]["epoch"] if history else start_epoch,
-        "best_val_accuracy": best_val,
-        "history": history,
+        "out": str(run.out),
+        "epochs_done": run.history[-1]["epoch"] if run.history else run.start_epoch,
+        "best_val_accuracy": run.best_val,
+        "history": run.history,
+        "rank": processes.rank,
     }

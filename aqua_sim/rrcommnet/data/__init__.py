@@ -51,7 +51,7 @@ from aqua_sim.rrcommnet.data.transforms import (
     CenterCropTransform,
     TenCropTransform,
     TrainTransform,
-    color_jitter,
+    colour_jitter,
     crop,
     five_crop_boxes,
     hflip,

@@ -6,6 +6,7 @@ resume.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -20,21 +21,36 @@ from aqua_sim.rrcommnet.data.transforms import CROP_SCALES, TrainTransform, mirr
 
 
 class EpochSampler(Sampler):
-    """Yields ``(epoch, index)`` keys in an order drawn from ``(seed, epoch)``; set the epoch."""
+    """Yields ``(epoch, index)`` keys in an order drawn from ``(seed, epoch)``; set the epoch.
 
-    def __init__(self, size: int, *, seed: int, shuffle: bool = True):
+    With ``num_shards`` processes training together, shard ``shard`` takes every
+    ``num_shards``-th key of that same order, starting at its own: the shards of an epoch are
+    disjoint and together the whole epoch, and the order (so every sample's randomness) is
+    the same whatever the number of processes. An order that does not split evenly is padded
+    with its first keys, so that every process takes as many steps (DDP needs that).
+    """
+
+    def __init__(
+        self, size: int, *, seed: int, shuffle: bool = True, shard: int = 0, num_shards: int = 1
+    ):
+        if not 0 <= shard < num_shards:
+            raise ValueError(f"shard {shard} of {num_shards}: expected 0 <= shard < num_shards")
         self.size, self.seed, self.shuffle, self.epoch = size, seed, shuffle, 0
+        self.shard, self.num_shards = shard, num_shards
 
     def set_epoch(self, epoch: int) -> None:
         self.epoch = epoch
 
     def __len__(self) -> int:
-        return self.size
+        return math.ceil(self.size / self.num_shards)
 
     def __iter__(self):
         order = np.arange(self.size)
         if self.shuffle:
             order = np.random.default_rng([self.seed, self.epoch, 0]).permutation(self.size)
+        if self.num_shards > 1:
+            padded = len(self) * self.num_shards
+            order = np.resize(order, padded)[self.shard :: self.num_shards]  # resize repeats
         return iter([(self.epoch, int(i)) for i in order])
 
 
@@ -87,7 +103,7 @@ class TrainClips(Dataset):
         flip: bool = True,
         cache: FrameCache | None = None,
         crop_scales: Sequence[float] = CROP_SCALES,
-        color_jitter: float = 0.0,
+        colour_jitter: float = 0.0,
         input_norm: str = "dataset",
         temporal_sampling: str = "window",
     ):
@@ -97,7 +113,7 @@ class TrainClips(Dataset):
         self.crop_px, self.seed, self.cache = crop_px, seed, cache
         self.partners = mirror_partners(classes) if flip else [None] * len(classes)
         self.transform = TrainTransform(
-            crop_px=crop_px, scales=crop_scales, color_jitter=color_jitter, input_norm=input_norm
+            crop_px=crop_px, scales=crop_scales, colour_jitter=colour_jitter, input_norm=input_norm
         )
 
     @classmethod

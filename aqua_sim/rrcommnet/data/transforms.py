@@ -109,7 +109,7 @@ def ten_crop(clip: torch.Tensor, *, size: int, mirrored: bool = True) -> torch.T
     return torch.cat([stacked, hflip(stacked)]) if mirrored else stacked
 
 
-def color_jitter(clip: torch.Tensor, *, strength: float, rng) -> torch.Tensor:
+def colour_jitter(clip: torch.Tensor, *, strength: float, rng) -> torch.Tensor:
     """One random water tint for the whole clip: contrast about its mean, per-channel gain and a
     brightness offset, each up to ``strength`` (0.4: gains 0.6-1.4, offsets +-0.4 x 64 levels).
 
@@ -131,18 +131,18 @@ class TrainTransform:
         *,
         crop_px: int,
         scales=CROP_SCALES,
-        color_jitter: float = 0.0,
+        colour_jitter: float = 0.0,
         input_norm: str = "dataset",
     ):
-        self.crop_px, self.scales, self.color_jitter = crop_px, tuple(scales), color_jitter
+        self.crop_px, self.scales, self.colour_jitter = crop_px, tuple(scales), colour_jitter
         self.input_norm = input_norm
 
     def __call__(self, frames: np.ndarray, *, rng, flip: bool) -> torch.Tensor:
         clip = to_tensor(frames)
         top, left, size = multiscale_crop_box(*clip.shape[-2:], scales=self.scales, rng=rng)
         clip = resize(crop(clip, top=top, left=left, size=size), size_px=self.crop_px)
-        if self.color_jitter > 0:  # drawn after the crop: with it off, crops are unchanged
-            clip = color_jitter(clip, strength=self.color_jitter, rng=rng)
+        if self.colour_jitter > 0:  # drawn after the crop: with it off, crops are unchanged
+            clip = colour_jitter(clip, strength=self.colour_jitter, rng=rng)
         return normalize_input(hflip(clip) if flip else clip, self.input_norm)
 
 
