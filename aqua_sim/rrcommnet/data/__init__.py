@@ -87,7 +87,7 @@ __all__ = [
     "VideoDecodeError",
     "WholeClips",
     "check_test_phases",
-    "color_jitter",
+    "colour_jitter",
     "crop",
     "decode_all_frames",
     "decode_frames",
