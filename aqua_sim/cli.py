@@ -10,6 +10,7 @@ import os
 import sys
 
 from aqua_sim import __version__
+from aqua_sim.config import ConfigError
 from aqua_sim.dataset import cli as dataset_cli
 from aqua_sim.rrcommnet import cli as rrcommnet_cli
 from aqua_sim.rrcommnet import export_cli
@@ -32,9 +33,25 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    """The command line, parsed. A subcommand that takes ``--config FILE`` (``train``) sets
+    ``read_config``, which makes the file's values its flags' defaults; the command line is
+    then parsed again, so the flags given on it override the file."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    read_config = getattr(args, "read_config", None)
+    if read_config is not None and getattr(args, "config", None):
+        read_config(args.config)  # raises ConfigError naming the file and the key
+        args = parser.parse_args(argv)
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = parse_args(argv)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     try:
         code = int(args.handler(args) or 0)
         sys.stdout.flush()  # a closed pipe must surface here, not at interpreter exit

@@ -8,6 +8,8 @@ corrupt video) ends with one line naming the file and exit status 2, not a trace
 from __future__ import annotations
 
 import argparse
+import functools
+import os
 import sys
 from pathlib import Path
 from typing import NamedTuple
@@ -149,19 +151,31 @@ def _train_parser(subparsers) -> None:
         "train",
         help="train RRCommNet on a generated dataset",
         description="Train RRCommNet on a dataset made by generate.py; checkpoints every epoch "
-        "into --out (last.pt, best.pt, metrics.jsonl); --resume continues a stopped run.",
+        "into --out (last.pt, best.pt, metrics.jsonl); --resume continues a stopped run. "
+        "--config reads a recipe (recipes/*.yaml); flags given here override its values. On "
+        "several processes: torchrun --standalone --nproc-per-node N -m aqua_sim.cli train ... "
+        "(DistributedDataParallel; rank 0 writes the run folder).",
+    )
+    p.add_argument(
+        "--config",
+        metavar="RECIPE",
+        help="a recipe file (e.g. recipes/rrcommnet-cpu.yaml): train's flags without their "
+        "dashes as YAML keys (frames: 16, cache-frames: true); flags on the command line "
+        "override it",
     )
     _add_run_arguments(p.add_argument_group("the run"))
     _add_optimiser_arguments(p.add_argument_group("optimisation"))
     _add_input_arguments(p.add_argument_group("network input and augmentation"))
     _add_execution_arguments(p.add_argument_group("execution"))
-    p.set_defaults(handler=_train)
+    p.set_defaults(handler=_train, read_config=functools.partial(_recipe_defaults, p))
 
 
 def _add_run_arguments(g) -> None:
     """Data, run folder, variant, length, seed, validation and starting weights."""
-    g.add_argument("--data", required=True, help="dataset folder (holds dataset.json)")
-    g.add_argument("--out", required=True, help="run folder, e.g. runs/cpu-30ep")
+    g.add_argument(
+        "--data", help="dataset folder (holds dataset.json); required, here or in the recipe"
+    )
+    g.add_argument("--out", help="run folder, e.g. runs/cpu-30ep; required, here or in the recipe")
     g.add_argument(
         "--model",
         default=_DEFAULT_MODEL,
@@ -212,7 +226,13 @@ def _add_run_arguments(g) -> None:
 
 def _add_optimiser_arguments(g) -> None:
     """Batch, accumulation and AdamW."""
-    g.add_argument("--batch", type=int, default=8, help="clips per batch (default 8)")
+    g.add_argument(
+        "--batch",
+        type=int,
+        default=8,
+        help="clips per batch (default 8); with torchrun, of all processes together: each "
+        "takes BATCH / N, so the optimizer steps are those of one process",
+    )
     g.add_argument(
         "--accum",
         type=int,
@@ -307,7 +327,8 @@ def _add_execution_arguments(g) -> None:
     )
     g.add_argument(
         "--cache-frames",
-        action="store_true",
+        action=argparse.BooleanOptionalAction,
+        default=False,
         help="keep decoded clips in memory after the first epoch (with --workers 0; about "
         "1.3 GB for 300 clips at the CPU variant's 64 px, 4 GB at 112 px); said at start, "
         "and refused there when it exceeds the memory available",
@@ -445,14 +466,36 @@ def _user_error(exc: Exception) -> int:
     return 2
 
 
+def _recipe_defaults(parser: argparse.ArgumentParser, path: str) -> None:
+    """Make a recipe's values the defaults of train's flags (``aqua_sim.cli.parse_args`` then
+    parses the command line again, so the flags given there win). A value the trainer would
+    refuse is refused here, naming the file and the key."""
+    from aqua_sim.config import ConfigError
+    from aqua_sim.rrcommnet import recipes
+    from aqua_sim.rrcommnet.train import check_model_flags
+
+    values = recipes.read_recipe(path, parser)
+    parser.set_defaults(**values, recipe_values=values)
+    keys = [k for k, a in recipes.recipe_keys(parser).items() if a.dest in values]
+    try:
+        options = train_options(parser.parse_args([]))
+        options.validate()
+        check_model_flags(options)
+    except ValueError as exc:
+        raise ConfigError(path, recipes.config_error_key(str(exc), keys), str(exc)) from None
+
+
 def train_options(args: argparse.Namespace):
-    """The ``TrainOptions`` that the parsed ``train`` command line asks for."""
+    """The ``TrainOptions`` that the parsed ``train`` command line (and its recipe) ask for."""
     from aqua_sim.rrcommnet.train import CONFIG_FLAGS, TrainOptions
 
     flag_values = {
         name: getattr(args, flag.removeprefix("--").replace("-", "_"))
         for name, flag in CONFIG_FLAGS.items()
     }
+    # --bf16 and --fp32 exclude each other: one given on the command line beats the recipe's.
+    recipe = getattr(args, "recipe_values", None) or {}
+    bf16 = args.bf16 and not (args.fp32 and not recipe.get("fp32"))
     return TrainOptions(
         data=args.data,
         out=args.out,
@@ -468,7 +511,7 @@ def train_options(args: argparse.Namespace):
         flip=not args.no_flip,
         crop_scales=args.crop_scales,
         colour_jitter=args.colour_jitter,
-        bf16=args.bf16,
+        bf16=bf16,
         channels_last=not args.no_channels_last,
         device=args.device,
         workers=args.workers,
@@ -480,17 +523,24 @@ def train_options(args: argparse.Namespace):
         stop_after=args.stop_after,
         progress=not args.no_progress,
         model_overrides={name: v for name, v in flag_values.items() if v is not None},
+        recipe=args.config,
     )
 
 
 def _train(args: argparse.Namespace) -> int:
     from aqua_sim.rrcommnet.train import train
 
+    missing = [f"--{name}" for name in ("data", "out") if getattr(args, name) is None]
+    if missing:
+        return _user_error(
+            f"train needs {' and '.join(missing)}, on the command line or in the --config recipe"
+        )
     options = train_options(args)
     try:
         summary = train(options)
     except (OSError, ValueError) as exc:
-        return _user_error(exc)
+        rank = int(os.environ.get("RANK", "0") or 0)  # torchrun: every rank says why it stops
+        return _user_error(exc if rank == 0 else f"(rank {rank}) {exc}")
     if summary["rank"] != 0:
         return 0  # rank 0 reports for all processes
     best = summary["best_val_accuracy"]

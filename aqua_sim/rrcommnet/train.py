@@ -251,8 +251,8 @@ def check_cache_fits(dataset, records, *, crop_px: int, copies: int = 1) -> None
     if free is not None and need > free:
         raise ValueError(
             f"--cache-frames: the decoded frames of {where} need about {_size(need)}, but "
-            f"{_size(free)} is available; drop --cache-frames (and decode every epoch "
-            "with --workers 1) or use a smaller --crop-px"
+            f"{_size(free)} is available; drop --cache-frames (--no-cache-frames over a "
+            "recipe's; and decode every epoch with --workers 1) or use a smaller --crop-px"
         )
     free_text = f", {_size(free)} available" if free is not None else ""
     print(f"--cache-frames: {where} take about {_size(need)}{free_text}", file=sys.stderr)
@@ -262,7 +262,7 @@ def _size(nbytes: int) -> str:
     return f"{nbytes / 1e9:.1f} GB" if nbytes >= 1e8 else f"{nbytes / 1e6:.1f} MB"
 
 
-def _check_model_flags(options: TrainOptions) -> None:
+def check_model_flags(options: TrainOptions) -> None:
     """Refuse bad --frames / --crop-px / ... before anything is read, naming the flag."""
     try:
         get_config(options.model, num_classes=2, **options.model_overrides)
@@ -630,7 +630,7 @@ def train(options: TrainOptions) -> dict:
     """Run (or resume) training as ``options`` say, on this process and the others torchrun
     started with it; returns a summary of the run."""
     options.validate()
-    _check_model_flags(options)
+    check_model_flags(options)
     processes = distributed.from_environment()
     _check_batch_splits(options, processes)
     _check_run_folder(options)
