@@ -4,6 +4,11 @@ autocast, for the tiny variant through the whole trainer and for the paper's two
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 import torch
@@ -71,3 +76,19 @@ def test_the_papers_models_train_and_score_ten_crops_under_autocast(name):
     )
     assert windows == 2 and seconds > 0
     assert probs.dtype == torch.float32 and torch.isclose(probs.sum(), torch.tensor(1.0))
+
+
+def test_the_gpu_check_runs_its_dry_run_on_a_cpu():
+    """benchmarks/gpu_check.py --tiny: every part runs (its figures mean nothing here)."""
+    repo = Path(__file__).resolve().parents[1]
+    path = os.pathsep.join([str(repo), os.environ.get("PYTHONPATH", "")])
+    env = dict(os.environ, PYTHONPATH=path, OMP_NUM_THREADS="1")  # one thread: a busy machine
+    done = subprocess.run(
+        [sys.executable, str(repo / "benchmarks" / "gpu_check.py"), "--tiny", "--device", "cpu"],
+        env=env, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    out = done.stdout
+    assert "GL alone" in out and "end to end: 1 clip(s)" in out
+    for name in ("rrcommnet", "rrcommnet-skip"):
+        assert f"{name}: " in out and "10-crop inference of one chunk" in out
