@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -15,7 +16,7 @@ import torch
 from aqua_sim.rrcommnet import data as rdata
 from aqua_sim.rrcommnet import distributed
 from aqua_sim.rrcommnet.checkpoint import bare_state_dict, load_checkpoint, model_from_checkpoint
-from aqua_sim.rrcommnet.train import SAMPLE_LOG_ENV, TrainOptions, train
+from aqua_sim.rrcommnet.train import SAMPLE_LOG_ENV, TrainOptions, train, validate
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -72,6 +73,18 @@ def test_a_wrapped_state_dict_loads_into_the_bare_network():
     assert bare_state_dict({"a": 1, "module.b": 2}) == {"a": 1, "module.b": 2}  # not a wrapper's
 
 
+def _with_a_test_split(root: Path, dest: Path) -> Path:
+    """A copy of the tiny dataset (training clips only) whose clips are its test split too."""
+    shutil.copytree(root, dest)
+    shutil.copytree(dest / "train", dest / "test")
+    meta = dest / "test" / "metadata.jsonl"
+    lines = [json.loads(line) for line in meta.read_text().splitlines()]
+    meta.write_text("".join(json.dumps({**line, "split": "test"}) + "\n" for line in lines))
+    train_list = (dest / "annotations" / "train.txt").read_text()
+    (dest / "annotations" / "test.txt").write_text(train_list.replace("train/", "test/"))
+    return dest
+
+
 def _torchrun(args, *, sample_log: Path) -> subprocess.CompletedProcess:
     env = dict(
         os.environ,
@@ -93,46 +106,59 @@ def test_two_gloo_processes_train_resume_and_leave_a_checkpoint_one_process_scor
     from aqua_sim.cli import main
 
     out, log = tmp_path / "run", tmp_path / "samples"
-    train_args = ["--data", str(dataset_root), "--out", str(out), "--model", "rrcommnet-tiny",
-                  "--epochs", "10", "--batch", "2", "--lr", "3e-3", "--val", "none",
+    data = _with_a_test_split(dataset_root, tmp_path / "data")
+    train_args = ["--data", str(data), "--out", str(out), "--model", "rrcommnet-tiny",
+                  "--epochs", "24", "--batch", "2", "--lr", "1e-2", "--val", "test",
                   "--workers", "0", "--no-progress"]  # fmt: skip
-    first = _torchrun([*train_args, "--stop-after", "5"], sample_log=log)
+    first = _torchrun([*train_args, "--stop-after", "12"], sample_log=log)
     assert "2 processes on cpu (each batch of 2: 1 per process)" in first.stderr
-    assert first.stdout.count("5 epochs") == 1  # rank 0 alone reports
-    assert load_checkpoint(out / "last.pt")["epoch"] == 5
+    assert first.stdout.count("12 epochs") == 1  # rank 0 alone reports
+    assert load_checkpoint(out / "last.pt")["epoch"] == 12
     _torchrun([*train_args, "--resume"], sample_log=log)
 
     # Each rank trained on its own half of every epoch, and the halves make the epoch.
-    train_clips = len(rdata.open_dataset(dataset_root).split("train"))
+    train_clips = len(rdata.open_dataset(data).split("train"))
     assert train_clips % 2 == 0
     seen = {}
     for rank in (0, 1):
         for line in (log / f"samples-rank{rank}.jsonl").read_text().splitlines():
             entry = json.loads(line)
             seen[(entry["epoch"], rank)] = entry["indices"]
-    assert sorted({epoch for epoch, _ in seen}) == list(range(1, 11))
-    for epoch in range(1, 11):
+    assert sorted({epoch for epoch, _ in seen}) == list(range(1, 25))
+    for epoch in range(1, 25):
         zero, one = seen[(epoch, 0)], seen[(epoch, 1)]
         assert len(zero) == len(one) == train_clips // 2
         assert not set(zero) & set(one) and sorted(zero + one) == list(range(train_clips))
 
     # One metrics line per epoch, written by rank 0 alone, and the loss fell.
     lines = [json.loads(x) for x in (out / "metrics.jsonl").read_text().splitlines()]
-    assert [x["epoch"] for x in lines] == list(range(1, 11))
+    assert [x["epoch"] for x in lines] == list(range(1, 25))
     losses = [x["train_loss"] for x in lines]
     assert sum(losses[-3:]) < 0.8 * sum(losses[:3]), losses
     assert not list(out.glob(".*.tmp"))
 
-    # The checkpoint is the bare network's: it loads, evaluates and predicts in one process.
+    # The checkpoint is the bare network's: it loads, evaluates and predicts in one process,
+    # and one process validates it as the two did together when they saved it.
     ckpt = load_checkpoint(out / "last.pt")
     assert not any(k.startswith("module.") for k in ckpt["model"])
-    model_from_checkpoint(ckpt)
+    model, _ = model_from_checkpoint(ckpt)
+    records = rdata.open_dataset(data).split("test")
+
+    def alone(model) -> float:
+        cpu = torch.device("cpu")
+        return validate(model, records, config=model.config, device=cpu, amp_dtype=None, workers=0)
+
+    assert alone(model) == lines[-1]["val_accuracy"]
+    best = max(lines, key=lambda x: x["val_accuracy"])  # the first of the best
+    best_ckpt = load_checkpoint(out / "best.pt")
+    assert best_ckpt["epoch"] == best["epoch"] and best["val_accuracy"] > lines[0]["val_accuracy"]
+    assert alone(model_from_checkpoint(best_ckpt)[0]) == best["val_accuracy"]
     capsys.readouterr()
-    code = main(["evaluate", "--checkpoint", str(out / "last.pt"), "--data", str(dataset_root),
+    code = main(["evaluate", "--checkpoint", str(out / "last.pt"), "--data", str(data),
                  "--split", "train", "--out", str(tmp_path / "eval"), "--no-progress",
                  "--threads", "1"])  # fmt: skip
     assert code == 0 and (tmp_path / "eval" / "run" / "metrics.json").is_file()
     capsys.readouterr()
-    clip = next((dataset_root / "train").rglob("*.mp4"))
+    clip = next((data / "test").rglob("*.mp4"))
     assert main(["predict", str(clip), "--checkpoint", str(out / "best.pt")]) == 0
     assert capsys.readouterr().out.split()[0] in ckpt["class_names"]

@@ -1,10 +1,12 @@
 """The RRCommNet recognizer (Enan et al., IROS 2022), trained on aqua-sim's generated clips.
 
 Split like nanoGPT: ``model`` (network and config, no I/O but the pretrained-weight loader),
-``data`` (dataset reader, decoding, transforms), ``train`` (loop, checkpoints, resume),
-``evaluate`` (the paper's 10-crop protocol and metrics; ensembles of saved reports),
-``compare`` (paired comparison of two saved reports), ``runtime`` (device, precision,
-allocator), ``cli`` (``aqua-sim train | evaluate | ensemble | compare | predict``).
+``data`` (dataset reader, decoding, transforms), ``options`` (what a run is), ``train``
+(set-up, resume, loop), ``checkpoint`` (writing and reading them), ``distributed`` (several
+processes under torchrun), ``recipes`` (recipe files for ``--config``), ``evaluate`` (the
+paper's 10-crop protocol and metrics; ensembles of saved reports), ``compare`` (paired
+comparison of two saved reports), ``runtime`` (device, precision, allocator), ``cli``
+(``aqua-sim train | evaluate | ensemble | compare | predict``).
 
 Importing this package does not import torch; the names below load their module on first use.
 """
