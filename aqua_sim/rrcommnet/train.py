@@ -26,6 +26,7 @@ import math
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -177,7 +178,13 @@ def train_one_epoch(
             scaler.step(optimizer)
             scaler.update()
             optimizer.zero_grad(set_to_none=True)
-            scheduler.step()
+            with warnings.catch_warnings():
+                # A float16 step the gradient scaler skips (inf gradients, as at its first
+                # scale) still counts in the schedule, which spans the steps planned.
+                warnings.filterwarnings(
+                    "ignore", "Detected call of `lr_scheduler.step", UserWarning
+                )
+                scheduler.step()
             steps += 1
         step_time_s += time.perf_counter() - t0
         total_loss += loss_value * batch
