@@ -77,6 +77,20 @@ def test_index_at_the_front_for_streaming(tmp_path):
     assert head[4:8] == b"ftyp" and b"moov" in head  # +faststart: browsers play while loading
 
 
+def test_the_in_memory_encoder_gives_the_bytes_of_the_file_writer(tmp_path):
+    frames = _frames(7)
+    video.write_video(tmp_path / "a.mp4", frames, fps=30)
+    with video.VideoEncoder(width=64, height=48, fps=30) as encoder:
+        for frame in frames:
+            encoder.write(frame)
+    assert encoder.data == (tmp_path / "a.mp4").read_bytes()
+    assert encoder.close() is encoder.data
+    with pytest.raises(RuntimeError), video.VideoEncoder(width=64, height=48, fps=30) as aborted:
+        aborted.write(frames[0])
+        raise RuntimeError("simulated crash")
+    assert aborted.data is None and list(tmp_path.iterdir()) == [tmp_path / "a.mp4"]
+
+
 def test_an_aborted_write_leaves_nothing(tmp_path):
     path = tmp_path / "clip.mp4"
     with pytest.raises(RuntimeError):

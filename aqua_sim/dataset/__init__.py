@@ -3,8 +3,10 @@ the tools that check and export a finished one.
 
 ``format`` is the one definition of the layout on disk (names, splits, records, the class
 index), shared by the writer, ``validate`` and the trainer's reader. ``plan`` turns messages and
-conditions into seeded clip jobs; ``worker`` makes one clip; ``pool`` runs workers; ``files``
-writes atomically; ``generate`` ties them together; ``tools`` validates, previews and exports.
+conditions into seeded clip jobs; ``worker`` makes one clip; ``pool`` runs local workers and
+``ray_engine`` runs them on a Ray cluster; ``files`` writes atomically; ``outdir`` resumes or
+extends what OUT holds; ``generate`` ties them together and ``report`` says what a run did;
+``tools`` validates, previews and exports.
 
 Importing this package is cheap; the names below load their module on first use.
 """
@@ -15,8 +17,8 @@ import importlib
 
 _EXPORTS = {
     "generate_dataset": "generate",
-    "GenerationReport": "generate",
-    "ClipFailure": "generate",
+    "GenerationReport": "report",
+    "ClipFailure": "report",
     "default_workers": "generate",
     "DatasetError": "format",
     "SPLITS": "format",

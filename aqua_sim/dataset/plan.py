@@ -238,6 +238,16 @@ def _package_version(name: str) -> str:
         return "unknown"
 
 
+def generator_versions() -> dict[str, str]:
+    """The versions of what decides a clip's bytes, in this process (recorded in the config)."""
+    return {
+        "aqua_sim": __version__,
+        "mujoco": _package_version("mujoco"),
+        "av": _package_version("av"),
+        "numpy": _package_version("numpy"),
+    }
+
+
 def resolved_config(
     gestures,
     conditions,
@@ -254,12 +264,7 @@ def resolved_config(
     """Everything that decides the dataset's bytes; a resumed run must match it exactly."""
     config = {
         "format_version": FORMAT_VERSION,
-        "generator": {
-            "aqua_sim": __version__,
-            "mujoco": _package_version("mujoco"),
-            "av": _package_version("av"),
-            "numpy": _package_version("numpy"),
-        },
+        "generator": generator_versions(),
         "seed": seed,
         "messages": {g.id: gesture_digest(g) for g in gestures},
         "conditions": {c.id: condition_config(c) for c in conditions},

@@ -42,6 +42,18 @@ class TaskResult:
     retried_after: str = ""  # how an earlier worker died running this task, if one did
 
 
+def death_result(key: str, deaths: list[str], detail: str) -> TaskResult:
+    """The failed result of a task whose worker died on every try (``deaths``: how, per try)."""
+    tries = len(deaths)
+    return TaskResult(
+        key,
+        False,
+        error=f"worker process died ({deaths[-1]})"
+        + (f" on each of {tries} tries" if tries > 1 else ""),
+        detail=f"{detail}; its workers died by: {', '.join(deaths)}",
+    )
+
+
 def _worker_loop(conn: Connection, handler_factory: Callable, env: dict[str, str]) -> None:
     """Body of a worker process: run tasks until the parent sends ``None`` or goes away."""
     os.environ.update(env)  # before the handler makes anything that reads the environment
@@ -99,7 +111,7 @@ class _Worker:
         self.conn.close()
 
 
-class _Queue:
+class TaskQueue:
     """Pending tasks by group, in the order given; picks by group affinity."""
 
     def __init__(self, tasks: Sequence[Task]):
@@ -159,7 +171,7 @@ def run_tasks(
     if retries_after_death < 0:
         raise ValueError(f"retries_after_death must be >= 0, got {retries_after_death}")
     ctx = multiprocessing.get_context("spawn")
-    queue = _Queue(tasks)
+    queue = TaskQueue(tasks)
     env = dict(env or {})
     pool = [_Worker(ctx, handler_factory, env) for _ in range(min(workers, len(tasks)))]
     deaths: dict[str, list[str]] = {}  # task key -> how its workers died
@@ -202,14 +214,8 @@ def run_tasks(
                         pool[i] = _Worker(ctx, handler_factory, env)
                         pool[i].group = task.group  # so it takes this task next
                         continue
-                    tries = len(deaths[task.key])
-                    result = TaskResult(
-                        task.key,
-                        False,
-                        error=f"worker process died ({how})"
-                        + (f" on each of {tries} tries" if tries > 1 else ""),
-                        detail=f"pid {pid} died running the task; "
-                        f"its workers died by: {', '.join(deaths[task.key])}",
+                    result = death_result(
+                        task.key, deaths[task.key], f"pid {pid} died running the task"
                     )
                     pool[i] = _Worker(ctx, handler_factory, env) if queue else _Dead()
                 else:

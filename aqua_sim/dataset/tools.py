@@ -21,7 +21,7 @@ import numpy as np
 from aqua_sim.dataset import card, files, video
 from aqua_sim.dataset import format as fmt
 from aqua_sim.dataset.format import DatasetError
-from aqua_sim.io import atomic_open, write_text
+from aqua_sim.io import atomic_open, write_bytes, write_text
 
 _TRUTH_KEYS = (
     "t",
@@ -394,17 +394,11 @@ def preview_clip(
         conditions[0], width=width, height=height, layers=(), seed=job.scene_seed
     )
     try:
-        render_clip(
-            job,
-            gestures[0],
-            conditions[0],
-            renderer,
-            fps=fps,
-            video_path=paths["video"],
-            ground_truth_path=paths["ground_truth"],
-        )
+        output = render_clip(job, gestures[0], conditions[0], renderer, fps=fps)
     finally:
         renderer.close()
+    write_bytes(paths["ground_truth"], output.files.ground_truth)
+    write_bytes(paths["video"], output.files.video)
     frames = video.read_frames(paths["video"])
     write_png(paths["sheet"], contact_sheet(frames, fps=fps, title=f"{job.clip_id}  seed {seed}"))
     return paths

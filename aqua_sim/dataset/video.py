@@ -12,6 +12,7 @@ a file named ``*.mp4`` is always a whole video.
 from __future__ import annotations
 
 import os
+import tempfile
 from collections.abc import Iterable, Iterator
 from fractions import Fraction
 from pathlib import Path
@@ -87,7 +88,7 @@ class VideoWriter:
         self.path = Path(path)
         self.width, self.height = int(width), int(height)
         self.num_frames = 0
-        self._tmp = temporary_path(self.path)
+        self._tmp = self._open_target()
         self._container = av.open(str(self._tmp), "w", format="mp4", options=CONTAINER_OPTIONS)
         stream = self._container.add_stream(CODEC, rate=frame_rate(fps))
         stream.width, stream.height, stream.pix_fmt = self.width, self.height, PIX_FMT
@@ -125,14 +126,24 @@ class VideoWriter:
             raise ValueError(f"{self.path.name}: a video needs at least one frame")
         self._container.mux(self._stream.encode(None))
         self._container.close()
+        self._done = True
+        return self._commit()
+
+    def _open_target(self) -> Path:
+        """Where the encoder writes (the muxer reopens it by name for ``+faststart``)."""
+        return temporary_path(self.path)
+
+    def _commit(self) -> Path:
         fd = os.open(self._tmp, os.O_RDONLY)
         try:
             os.fsync(fd)  # the bytes are on disk before the name says the video is complete
         finally:
             os.close(fd)
         os.replace(self._tmp, self.path)
-        self._done = True
         return self.path
+
+    def _discard(self) -> None:
+        self._tmp.unlink(missing_ok=True)
 
     def abort(self) -> None:
         """Drop the partial file; :attr:`path` is left as it was."""
@@ -143,7 +154,7 @@ class VideoWriter:
             self._container.close()
         except Exception:  # noqa: BLE001 - the partial file is deleted either way
             pass
-        self._tmp.unlink(missing_ok=True)
+        self._discard()
 
     def __enter__(self) -> VideoWriter:
         return self
@@ -153,6 +164,54 @@ class VideoWriter:
             self.close()
         else:
             self.abort()
+
+
+class VideoEncoder(VideoWriter):
+    """A :class:`VideoWriter` whose MP4 stays in memory: after :meth:`close` (or the ``with``
+    block) :attr:`data` holds the bytes :class:`VideoWriter` would have written.
+
+    The muxer needs a file it can reopen by name (``+faststart``), so on Linux the file is
+    anonymous (``memfd``: gone with the process, however it ends); elsewhere it is a temporary
+    file, deleted once read.
+    """
+
+    def __init__(
+        self, *, width: int, height: int, fps: float, crf: int = CRF, preset: str = PRESET
+    ):
+        self._fd: int | None = None
+        self.data: bytes | None = None
+        super().__init__("clip.mp4", width=width, height=height, fps=fps, crf=crf, preset=preset)
+
+    def _open_target(self) -> Path:
+        if hasattr(os, "memfd_create") and os.path.isdir("/proc/self/fd"):
+            self._fd = os.memfd_create("aqua-sim-clip.mp4")
+            return Path(f"/proc/self/fd/{self._fd}")
+        fd, name = tempfile.mkstemp(prefix=".aqua-sim-clip.", suffix=".tmp")
+        os.close(fd)
+        return Path(name)
+
+    def _commit(self) -> bytes:
+        try:
+            with open(self._tmp, "rb") as f:
+                self.data = f.read()
+        finally:
+            self._discard()
+        return self.data
+
+    def _discard(self) -> None:
+        if self._fd is not None:
+            os.close(self._fd)
+            self._fd = None
+        else:
+            self._tmp.unlink(missing_ok=True)
+
+    def close(self) -> bytes:  # type: ignore[override]
+        """Flush the encoder and finish the MP4; returns its bytes (:attr:`data`)."""
+        if self._done:
+            if self.data is None:
+                raise ValueError("the encoding was aborted")
+            return self.data
+        return super().close()
 
 
 def write_video(path: str | os.PathLike, frames: Iterable[np.ndarray], *, fps: float) -> int:

@@ -1,34 +1,47 @@
 """One clip, top to bottom: seeds, simulate, render, encode, ground truth; and the worker state.
 
 :func:`render_clip` is the whole recipe for a clip and is what ``preview`` runs too, so a
-preview is exactly the dataset's clip. :class:`ClipHandler` lives in a worker process and keeps
-one renderer, for the condition it is working on (renderers are made per condition because fog
-and other visual settings are read when a renderer is made; never in the parent process).
+preview is exactly the dataset's clip. It gives the clip's files as bytes (:class:`ClipFiles`);
+:func:`write_clip_files` puts them into ``OUT``. The two are apart so that a worker needs no
+access to ``OUT``: the local pool and the Ray engine both hand the bytes to the driver, which
+writes them. :class:`ClipHandler` lives in a worker process and keeps one renderer, for the
+condition it is working on (renderers are made per condition because fog and other visual
+settings are read when a renderer is made; never in the parent process).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import os
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
-from aqua_sim.dataset import files, video
+from aqua_sim.dataset import faults, files, video
+from aqua_sim.dataset.faults import FAULT_ENV  # noqa: F401 - where the tests look for it
 from aqua_sim.dataset.plan import ClipJob, clip_generators, jsonable
+from aqua_sim.io import write_bytes
 
+# "writing" is the worker's serialization of the files plus the driver's atomic writes.
 STAGES = ("simulation", "rendering", "image_formation", "encoding", "writing")
-# Fault injection for tests of failure handling: clip ids (comma-separated) that fail on purpose.
-FAULT_ENV = "AQUA_SIM_FAULT_CLIPS"
+
+
+@dataclasses.dataclass(frozen=True)
+class ClipFiles:
+    """A finished clip's files, as the bytes that go to disk (``layers`` None without layers)."""
+
+    video: bytes
+    ground_truth: bytes
+    layers: bytes | None = None
 
 
 @dataclasses.dataclass(frozen=True)
 class ClipOutput:
-    """What rendering one clip gave, for its record and the run's timing."""
+    """What rendering one clip gave: its files, and what its record and the run's timing need."""
 
+    files: ClipFiles
     frames: int
     full_frames: int  # before max_duration_s truncation
     variation: dict
@@ -67,12 +80,13 @@ def render_clip(
     renderer,
     *,
     fps: float,
-    video_path: Path,
-    ground_truth_path: Path,
-    layers_path: Path | None = None,
+    layers: bool = False,
     max_duration_s: float | None = None,
 ) -> ClipOutput:
-    """Simulate, render and write one clip; its files appear only once each is complete."""
+    """Simulate, render and encode one clip; its files come back as bytes (nothing is written).
+
+    ``layers``: also give the depth and mask layers (the renderer must make them).
+    """
     from aqua_sim.conditions import ROBOT_COLOURS
     from aqua_sim.sim.simulate import simulate_gesture
 
@@ -103,49 +117,52 @@ def render_clip(
     camera_pos, camera_quat, boxes, depth, mask = [], [], [], [], []
     before = dict(getattr(renderer, "stage_seconds", {}))
     t_render = time.perf_counter()
-    with video.VideoWriter(
-        video_path, width=renderer.width, height=renderer.height, fps=fps
-    ) as writer:
+    with video.VideoEncoder(width=renderer.width, height=renderer.height, fps=fps) as writer:
         for frame in renderer.render_clip(traj, rng=render_rng):
             t_enc = time.perf_counter()
             writer.write(frame.rgb)
             timings["encoding"] += time.perf_counter() - t_enc
-            if writer.num_frames == 2 and job.clip_id in os.environ.get(FAULT_ENV, "").split(","):
-                raise RuntimeError(f"fault injected by {FAULT_ENV} mid-clip")
+            if writer.num_frames == 2:
+                faults.inject(job.clip_id)
             camera_pos.append(frame.camera_pos_m)
             camera_quat.append(frame.camera_quat)
             boxes.append(np.full(4, np.nan) if frame.bbox_xyxy is None else frame.bbox_xyxy)
-            if layers_path is not None:
+            if layers:
                 depth.append(frame.depth_m)
                 mask.append(frame.mask)
         if writer.num_frames != traj.num_frames:
             raise RuntimeError(
                 f"renderer gave {writer.num_frames} frames for a trajectory of {traj.num_frames}"
             )
-        t_write = time.perf_counter()
-        # 4. Ground truth and layers, complete before the video gets its name.
-        truth = {key: np.asarray(value) for key, value in traj.ground_truth().items()}
-        truth.update(
-            camera_pos=np.asarray(camera_pos, float),
-            camera_quat=np.asarray(camera_quat, float),
-            bbox_xyxy=np.asarray(boxes, float),
-        )
-        files.write_npz(ground_truth_path, truth)
-        if layers_path is not None:
-            files.write_npz(
-                layers_path,
-                files.encode_layers(
-                    depth if depth and depth[0] is not None else None,
-                    mask if mask and mask[0] is not None else None,
-                ),
+        t_enc = time.perf_counter()
+        video_bytes = writer.close()
+        timings["encoding"] += time.perf_counter() - t_enc
+
+    # 4. Ground truth and layers, as the bytes of their files.
+    t_write = time.perf_counter()
+    truth = {key: np.asarray(value) for key, value in traj.ground_truth().items()}
+    truth.update(
+        camera_pos=np.asarray(camera_pos, float),
+        camera_quat=np.asarray(camera_quat, float),
+        bbox_xyxy=np.asarray(boxes, float),
+    )
+    truth_bytes = files.npz_bytes(truth)
+    layers_bytes = None
+    if layers:
+        layers_bytes = files.npz_bytes(
+            files.encode_layers(
+                depth if depth and depth[0] is not None else None,
+                mask if mask and mask[0] is not None else None,
             )
-        timings["writing"] += time.perf_counter() - t_write
+        )
+    timings["writing"] += time.perf_counter() - t_write
     # The renderer's generator does GL and the underwater image formation; it times the latter.
-    in_renderer = time.perf_counter() - t_render - timings["encoding"] - timings["writing"]
+    in_renderer = t_write - t_render - timings["encoding"]
     after = getattr(renderer, "stage_seconds", {})
     timings["image_formation"] = after.get("optics", 0.0) - before.get("optics", 0.0)
     timings["rendering"] = in_renderer - timings["image_formation"]
     return ClipOutput(
+        files=ClipFiles(video_bytes, truth_bytes, layers_bytes),
         frames=writer.num_frames,
         full_frames=full_frames,
         variation=jsonable(traj.info.get("variation", {})),
@@ -156,9 +173,8 @@ def render_clip(
 
 @dataclasses.dataclass(frozen=True)
 class ClipSettings:
-    """What every clip of a run shares; sent once to each worker."""
+    """What every clip of a run shares; sent once to each worker (which needs no access to OUT)."""
 
-    out_dir: str
     width: int
     height: int
     fps: float
@@ -173,6 +189,17 @@ def paths_for(out_dir: Path, job: ClipJob, layers: bool) -> tuple[Path, Path, Pa
         out_dir / "ground_truth" / f"{job.clip_id}.npz",
         out_dir / "layers" / f"{job.clip_id}.npz" if layers else None,
     )
+
+
+def write_clip_files(out_dir: Path, job: ClipJob, clip_files: ClipFiles) -> None:
+    """Write a clip's files into ``OUT``, each atomically, the video last; the clip counts as
+    finished only once its record is appended after this (so a kill here loses only this clip).
+    """
+    video_path, truth_path, layers_path = paths_for(out_dir, job, clip_files.layers is not None)
+    write_bytes(truth_path, clip_files.ground_truth)
+    if layers_path is not None:
+        write_bytes(layers_path, clip_files.layers)
+    write_bytes(video_path, clip_files.video)
 
 
 def clip_record(
@@ -210,7 +237,8 @@ def clip_record(
 
 
 class ClipHandler:
-    """Lives in a worker: keeps one renderer, for the condition it is working on."""
+    """Lives in a worker: keeps one renderer, for the condition it is working on, and turns a
+    clip's payload into its record and files (the driver writes them)."""
 
     def __init__(self, settings: ClipSettings):
         self.settings = settings
@@ -228,25 +256,19 @@ class ClipHandler:
             )
             self.renderer_condition = condition.id
         setup_s = time.perf_counter() - t0
-        video_path, truth_path, layers_path = paths_for(Path(s.out_dir), job, bool(s.layers))
-        video_path.parent.mkdir(parents=True, exist_ok=True)
-        truth_path.parent.mkdir(parents=True, exist_ok=True)
-        if layers_path is not None:
-            layers_path.parent.mkdir(parents=True, exist_ok=True)
         output = render_clip(
             job,
             gesture,
             condition,
             self.renderer,
             fps=s.fps,
-            video_path=video_path,
-            ground_truth_path=truth_path,
-            layers_path=layers_path,
+            layers=bool(s.layers),
             max_duration_s=s.max_duration_s,
         )
         timings = dict(output.timings_s, setup=setup_s)
         return {
             "record": clip_record(job, condition, output, s, master_seed),
+            "files": output.files,
             "frames": output.frames,
             "timings_s": timings,
         }
