@@ -1,6 +1,6 @@
 # Quick start: `make dataset` renders a small default dataset, `make test` runs the tests.
 # Both set up the environment first (system GL and FFmpeg libraries, .venv, package with CPU torch
-# and the hf and export extras).
+# and the hf, export and ray extras).
 
 PYTHON ?= python3
 VENV ?= .venv
@@ -30,7 +30,7 @@ $(VENV)/.installed: pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install -q --upgrade pip
 	$(PIP) install -q --no-index --no-deps "$(TORCH_SPEC)" 2>/dev/null || $(PIP) install -q --index-url $(TORCH_INDEX) "$(TORCH_SPEC)"
-	$(PIP) install -q -e ".[test,hf,export]"
+	$(PIP) install -q -e ".[test,hf,export,ray]"
 	touch $@
 
 setup: system-deps $(VENV)/.installed

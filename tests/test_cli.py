@@ -43,6 +43,8 @@ def test_generate_py_without_a_subcommand_is_generate():
         "--fps",
         "--layers",
         "--overwrite",
+        "--engine",
+        "--ray-address",
     ):
         assert flag in out
     assert "./data" in out and "320x256" in out and "resum" in out
@@ -77,6 +79,24 @@ def test_generate_py_routes_subcommands():
 )
 def test_bad_flags_are_refused(capsys, tmp_path, argv, message):
     code, _, err = _run(capsys, "generate", "--out", str(tmp_path / "o"), *argv)
+    assert code == 2
+    assert message in err
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--engine", "ray"], "needs Ray, which is not installed: pip install 'aqua_sim[ray]'"),
+        (["--ray-address", "auto"], "--ray-address is for --engine ray"),
+        (["--engine", "dask"], "argument --engine: invalid choice: 'dask'"),
+    ],
+)
+def test_engine_flags_are_checked_before_anything_is_written(capsys, tmp_path, argv, message):
+    from unittest import mock
+
+    with mock.patch.dict(sys.modules, {"ray": None}):  # as if Ray were not installed
+        code, _, err = _run(capsys, "generate", "--out", str(tmp_path / "o"), *argv)
     assert code == 2
     assert message in err
     assert not (tmp_path / "o").exists()

@@ -16,9 +16,12 @@ from aqua_sim.cli_args import comma_list
 _GENERATE_EPILOG = """\
 The dataset is resumable: rerun the same command after an interruption (Ctrl-C, a crash, a
 kill) and it skips the finished clips and makes the rest; the result is byte for byte the
-dataset of an uninterrupted run. An OUT made with different settings is refused unless
---overwrite. Exit code 0 when every clip was made, 1 when some failed (they are listed), 2 for
-bad arguments, 130 when interrupted, 141 when the reader of its output went away (`| head`).
+dataset of an uninterrupted run. Rerunning with more messages, conditions, random conditions
+or instances (every other setting the same) extends OUT and keeps its clips; an OUT made with
+other settings is refused unless --overwrite. --engine ray makes the same bytes on a Ray
+cluster; its workers need no access to OUT. Exit code 0 when every clip was made, 1 when some
+failed (they are listed), 2 for bad arguments, 130 when interrupted, 141 when the reader of its
+output went away (`| head`).
 
 other commands: aqua-sim list | preview MESSAGE | validate OUT | export-frames OUT DEST
 """
@@ -151,7 +154,21 @@ def add_generate_arguments(p: argparse.ArgumentParser) -> None:
         type=_int_in(0, 512),
         default=0,
         metavar="N",
-        help=f"worker processes; 0 = one per core (default, {_cores()} here)",
+        help=f"worker processes; 0 = one per core (default, {_cores()} here; with --engine "
+        "ray, one per CPU of the cluster)",
+    )
+    p.add_argument(
+        "--engine",
+        choices=("local", "ray"),
+        default="local",
+        help="where the workers run: local (processes on this machine, default) or ray (actors "
+        "on a Ray cluster; needs pip install 'aqua_sim[ray]'); the dataset is the same",
+    )
+    p.add_argument(
+        "--ray-address",
+        metavar="auto|HOST:PORT",
+        help="the Ray cluster for --engine ray: auto (the one 'ray start' made on this "
+        "machine) or its head's HOST:PORT (default: $RAY_ADDRESS, else a Ray started here)",
     )
     p.add_argument(
         "--size",
@@ -279,6 +296,8 @@ def run_generate(args: argparse.Namespace) -> int:
             layers=args.layers or (),
             overwrite=args.overwrite,
             robot_colour=args.robot_colour,
+            engine=args.engine,
+            ray_address=args.ray_address,
         )
     except (DatasetError, ConfigError) as exc:
         return _error("generate", str(exc))
