@@ -490,6 +490,89 @@ def test_an_out_made_with_another_config_is_refused(reference):
     assert _tree(reference) == before
 
 
+def test_a_smaller_dataset_is_extended_into_the_one_made_in_one_go(reference, tmp_path):
+    """One message in the train condition, then both messages in both: the first clip is kept,
+    the label ids are the message files' class indices throughout, and the bytes equal an
+    uninterrupted run of the larger set (the reference)."""
+    from aqua_sim.sim.gestures import load_gestures
+
+    out = tmp_path / "grown"
+    small = dataset.generate_dataset(
+        out,
+        conditions=_tiny_conditions()[:1],
+        workers=1,
+        progress=False,
+        **dict(TINY, gestures=["u_turn"]),
+    )
+    assert small.ok and small.made == 1
+    (record,) = [
+        json.loads(line) for line in (out / "train/metadata.jsonl").read_text().splitlines()
+    ]
+    assert record["label_id"] == load_gestures()["u_turn"].index - 1  # not renumbered
+    assert (out / "classInd.txt").read_text() == (reference / "classInd.txt").read_text()
+    kept = out / "train" / record["file_name"]
+    kept_inode = kept.stat().st_ino
+
+    report = dataset.generate_dataset(
+        out, conditions=_tiny_conditions(), workers=2, progress=False, **TINY
+    )
+    assert report.ok and report.already_done == 1 and report.made == 3
+    assert kept.stat().st_ino == kept_inode  # kept, not made again
+    assert _tree(out) == _tree(reference)
+
+
+def test_a_rerun_that_leaves_clips_out_or_changes_a_setting_is_refused(reference):
+    before = _tree(reference)
+    with pytest.raises(
+        dataset.DatasetError,
+        match=r"messages \(this run leaves out u_turn\).*may only add.*--overwrite.*another --out",
+    ):
+        dataset.generate_dataset(
+            reference,
+            conditions=_tiny_conditions(),
+            progress=False,
+            **dict(TINY, gestures=["battery_low"]),
+        )
+    with pytest.raises(dataset.DatasetError, match=r"differs in: width; conditions \(this run"):
+        dataset.generate_dataset(
+            reference,
+            conditions=_tiny_conditions()[:1],
+            progress=False,
+            **dict(TINY, gestures=["battery_low", "u_turn", "yes"], size=(80, 48)),
+        )
+    assert _tree(reference) == before
+
+
+def test_what_an_extension_may_change():
+    from aqua_sim.dataset.outdir import extension_problems
+
+    old = {
+        "seed": 0,
+        "width": 64,
+        "messages": {"yes": "d1"},
+        "conditions": {"pool": {"a": 1}},
+        "random_conditions": 1,
+        "instances": 1,
+    }
+    grown = dict(
+        old,
+        messages={"yes": "d1", "no": "d2"},
+        conditions={"pool": {"a": 1}, "lake": {"b": 2}},
+        random_conditions=2,
+        instances=3,
+    )
+    assert extension_problems(old, old) == [] and extension_problems(old, grown) == []
+    assert extension_problems(old, dict(grown, seed=1)) == ["seed"]
+    assert extension_problems(old, dict(grown, messages={"yes": "d9"})) == [
+        "messages (the message file of yes changed)"
+    ]
+    assert extension_problems(old, dict(grown, instances=0, random_conditions=0)) == [
+        "random_conditions (1 in OUT, 0 now)",
+        "instances (1 in OUT, 0 now)",
+    ]
+    assert extension_problems(old, dict(grown, robot_colour="per-clip")) == ["robot_colour"]
+
+
 def test_robot_colour_per_clip_changes_the_pixels_only(tmp_path):
     """Per clip, a drawn colour equal to the condition's gives the same bytes as without the
     setting, another colour changes the video but not the motion or the camera."""
