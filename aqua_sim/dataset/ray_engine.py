@@ -61,6 +61,7 @@ class ClipActor:
             "gl": self.backend,
             "gl_message": self.gl_message,
             "versions": self.versions,
+            "cpu": _cpu_model(),
         }
 
     def run(self, key: str, payload) -> TaskResult:
@@ -91,6 +92,20 @@ def _ray():
             "--engine ray needs Ray, which is not installed: pip install 'aqua_sim[ray]'"
         ) from None
     return ray
+
+
+def _cpu_model() -> str:
+    """The CPU's model name (clips' pixels can differ by CPU type: docs/dataset.md)."""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    import platform
+
+    return platform.processor() or platform.machine()
 
 
 def _first_line(exc: BaseException, limit: int = 200) -> str:
@@ -157,6 +172,7 @@ class RayCluster:
         deaths: dict[str, list[str]] = {}
         accepted: set[str] = set()
         start_deaths, started_any = 0, False
+        cpus: set[str] = set()
         waited_since, noticed = time.monotonic(), False
         try:
             while True:
@@ -200,6 +216,15 @@ class RayCluster:
                     _check_worker(info, expected_versions)
                     slot.ready_ref, slot.node = None, info["node"]
                     started_any = True
+                    if info["cpu"] not in cpus:
+                        cpus.add(info["cpu"])
+                        if len(cpus) == 2:
+                            print(
+                                f"note: Ray workers run on more than one CPU type ({info['cpu']}"
+                                " among them); clips made on different CPU types can differ in "
+                                "pixel noise, so their bytes may not match (docs/dataset.md)",
+                                file=sys.stderr,
+                            )
                     continue
                 task = slot.task
                 try:
