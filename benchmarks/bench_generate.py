@@ -1,18 +1,25 @@
-"""End-to-end speed of dataset generation against rendering alone, and the gain of 2 workers.
+"""End-to-end speed of dataset generation against rendering alone, 1 against 2 local workers,
+and the local engine against Ray with 2 workers.
 
 Renders a fixed workload (3 messages x one condition per family, full-length clips at the
-default 320 x 256, 30 fps) and prints, as medians over ``--repeats`` runs:
+default 320 x 256, 30 fps) and prints, as medians over ``--repeats`` runs, with the load
+average before, during (per round) and after:
 
 * end-to-end frames/s of ``generate_dataset`` with 2 workers (and with 1), wall clock from the
   call to its return: process start, renderer set-up, simulation, rendering, image formation,
   encoding, writing;
+* the same with ``engine="ray"`` and 2 actors on a Ray instance on this machine (started once
+  before the clock; its start-up time is printed apart), skipped when Ray is not installed;
 * where the workers' time goes (simulation, rendering, image formation, encoding, writing);
 * render-only frames/s of the same clips at the same settings, also in 2 spawned workers:
   trajectories are simulated beforehand and frames are dropped instead of encoded;
-* the speed-up of 2 workers over 1, and the projected time of the default 375-clip dataset.
+* the speed-up of 2 workers over 1, Ray over local, and the projected time of the default
+  375-clip dataset.
 
-Run: ``.venv/bin/python benchmarks/bench_generate.py [--repeats 3] [--workload small]``.
-Figures go to BENCHMARKS.md ("Rendering and dataset generation", "End to end"), with the load.
+Run alone (nothing else on the machine): ``.venv/bin/python benchmarks/bench_generate.py
+[--repeats 3]``. A quick check that it runs: ``--repeats 1 --size 64x48 --messages battery_low
+--max-duration-s 0.5``. Figures go to BENCHMARKS.md ("Rendering and dataset generation", "End to
+end"), with the load.
 """
 
 from __future__ import annotations
@@ -67,7 +74,7 @@ def workload(per_family: int, messages):
     return list(messages), chosen
 
 
-def end_to_end(messages, conditions, workers, size, env=None):
+def end_to_end(messages, conditions, workers, size, env=None, engine="local", max_duration_s=None):
     from aqua_sim.dataset import generate_dataset
 
     saved = {k: os.environ.get(k) for k in (env or {})}
@@ -81,6 +88,8 @@ def end_to_end(messages, conditions, workers, size, env=None):
                 conditions=conditions,
                 workers=workers,
                 size=size,
+                engine=engine,
+                max_duration_s=max_duration_s,
                 progress=False,
             )
             wall = time.perf_counter() - t0
@@ -95,12 +104,14 @@ def end_to_end(messages, conditions, workers, size, env=None):
     return report.frames / wall, report
 
 
-def render_only(messages, conditions, workers, size):
+def render_only(messages, conditions, workers, size, max_duration_s=None):
     import functools
+    import math
 
     from aqua_sim.conditions import load_conditions
     from aqua_sim.dataset import clip_generators, plan_jobs
     from aqua_sim.dataset.pool import Task, run_tasks
+    from aqua_sim.dataset.worker import truncate
     from aqua_sim.sim.gestures import load_gestures
     from aqua_sim.sim.simulate import simulate_gesture
 
@@ -120,6 +131,8 @@ def render_only(messages, conditions, workers, size):
             fps=30.0,
             start_pos_m=condition.start_pos_m,
         )
+        if max_duration_s is not None:  # as generate cuts it
+            traj = truncate(traj, max(1, math.floor(max_duration_s * 30.0 + 1e-9)))
         tasks.append(Task(job.clip_id, job.condition_id, (job, condition, traj)))
     env = {"LP_NUM_THREADS": "1"} if workers > 1 and "LP_NUM_THREADS" not in os.environ else {}
     t0 = time.perf_counter()
@@ -134,6 +147,23 @@ def render_only(messages, conditions, workers, size):
         formation += result.value[2]
     wall = time.perf_counter() - t0
     return frames / wall, frames / busy, formation / busy
+
+
+def start_ray():
+    """A Ray instance on this machine, 2 CPUs, started before any clock (None without Ray)."""
+    import logging
+
+    try:
+        import ray
+    except ImportError:
+        print("Ray is not installed (pip install 'aqua_sim[ray]'): no Ray runs")
+        return None
+    t0 = time.perf_counter()
+    ray.init(
+        num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING
+    )
+    print(f"Ray started in {time.perf_counter() - t0:.1f} s (not in the Ray figures)")
+    return ray
 
 
 def dataset_frames() -> int:
@@ -160,7 +190,16 @@ def main() -> None:
         default=",".join(MESSAGES),
         help=f"comma-separated message ids (default {','.join(MESSAGES)})",
     )
+    parser.add_argument(
+        "--max-duration-s",
+        type=float,
+        default=None,
+        help="cut every clip to its first seconds (for a quick check that the script runs)",
+    )
+    parser.add_argument("--no-ray", action="store_true", help="skip the Ray runs")
     args = parser.parse_args()
+    cut = args.max_duration_s
+    ray = None if args.no_ray else start_ray()
     size = tuple(int(v) for v in args.size.split("x"))
     messages, conditions = workload(args.per_family, args.messages.split(","))
     print(
@@ -172,6 +211,7 @@ def main() -> None:
         "e2e_2": [],
         "e2e_1": [],
         "e2e_1_lp1": [],
+        "ray_2": [],
         "render_2": [],
         "render_core": [],
         "optics_share": [],
@@ -179,25 +219,34 @@ def main() -> None:
     stages: dict[str, float] = {}
     frames = 0
     for repeat in range(args.repeats):
-        fps2, report = end_to_end(messages, conditions, 2, size)
+        fps2, report = end_to_end(messages, conditions, 2, size, max_duration_s=cut)
         runs["e2e_2"].append(fps2)
         frames = report.frames
         for k, v in report.stage_s.items():
             stages[k] = stages.get(k, 0.0) + v
-        runs["e2e_1"].append(end_to_end(messages, conditions, 1, size)[0])
+        runs["e2e_1"].append(end_to_end(messages, conditions, 1, size, max_duration_s=cut)[0])
         runs["e2e_1_lp1"].append(
-            end_to_end(messages, conditions, 1, size, env={"LP_NUM_THREADS": "1"})[0]
+            end_to_end(
+                messages, conditions, 1, size, env={"LP_NUM_THREADS": "1"}, max_duration_s=cut
+            )[0]
         )
-        wall_fps, core_fps, optics_share = render_only(messages, conditions, 2, size)
+        if ray is not None:
+            runs["ray_2"].append(
+                end_to_end(messages, conditions, 2, size, engine="ray", max_duration_s=cut)[0]
+            )
+        wall_fps, core_fps, optics_share = render_only(messages, conditions, 2, size, cut)
         runs["render_2"].append(wall_fps)
         runs["render_core"].append(core_fps)
         runs["optics_share"].append(optics_share)
+        ray_part = f", Ray 2 workers {runs['ray_2'][-1]:.1f}" if runs["ray_2"] else ""
         print(
             f"  run {repeat + 1}: end-to-end 2 workers {fps2:.1f}, 1 worker "
-            f"{runs['e2e_1'][-1]:.1f} (LP_NUM_THREADS=1: {runs['e2e_1_lp1'][-1]:.1f}), "
+            f"{runs['e2e_1'][-1]:.1f} (LP_NUM_THREADS=1: {runs['e2e_1_lp1'][-1]:.1f}){ray_part}, "
             f"render-only 2 workers {wall_fps:.1f} frames/s; load {os.getloadavg()[0]:.2f}"
         )
-    med = {k: statistics.median(v) for k, v in runs.items()}
+    if ray is not None:
+        ray.shutdown()
+    med = {k: statistics.median(v) for k, v in runs.items() if v}
     # Ratios within a round (the configurations of a round run back to back), then the median:
     # less exposed to other jobs' load moving between rounds than a ratio of medians.
     round_ratio = statistics.median(
@@ -211,6 +260,10 @@ def main() -> None:
     )
     busy = sum(stages.values())
     total = dataset_frames()
+    if runs["ray_2"]:
+        round_ray = statistics.median(
+            a / b for a, b in zip(runs["ray_2"], runs["e2e_2"], strict=True)
+        )
     print(f"\nclips: {len(messages) * len(conditions)}, frames per run: {frames}")
     print(f"end-to-end, 2 workers:      {med['e2e_2']:7.1f} frames/s")
     print(
@@ -221,6 +274,11 @@ def main() -> None:
         f"render-only, 2 workers:     {med['render_2']:7.1f} frames/s "
         f"(per busy worker: {med['render_core']:.1f})"
     )
+    if runs["ray_2"]:
+        print(
+            f"end-to-end, Ray 2 workers:  {med['ray_2']:7.1f} frames/s "
+            f"({round_ray:.2f}x local 2 workers, median of per-round ratios)"
+        )
     print(f"end-to-end / render-only:   {100 * round_ratio:7.1f} % (median of per-round ratios)")
     print(
         f"2 workers / 1 worker:       {round_speedup:7.2f}x "
