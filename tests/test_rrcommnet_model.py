@@ -7,8 +7,8 @@ import dataclasses
 import pytest
 import torch
 
-from aqua_sim.rrcommnet import cli as rcli
 from aqua_sim.rrcommnet import data as rdata
+from aqua_sim.rrcommnet import evaluate_cli, train_cli
 from aqua_sim.rrcommnet.model import (
     INPUT_NORMS,
     TEMPORAL_SAMPLINGS,
@@ -231,17 +231,17 @@ def test_config_round_trip_and_validation():
 
 
 def test_cli_lists_the_variants():
-    assert set(rcli.MODEL_NAMES) == set(VARIANTS)
-    assert rcli.VARIANT_INPUTS == {
+    assert set(train_cli.MODEL_NAMES) == set(VARIANTS)
+    assert train_cli.VARIANT_INPUTS == {
         name: (c.num_frames, c.input_norm, c.temporal_sampling, c.crop_px)
         for name, c in VARIANTS.items()
     }
-    assert rcli.variant_defaults("num_frames") == (
+    assert train_cli.variant_defaults("num_frames") == (
         "64 for rrcommnet; 32 for rrcommnet-skip and rrcommnet-cpu; 8 for rrcommnet-tiny"
     )
-    assert rcli.INPUT_NORMS == INPUT_NORMS
-    assert rcli.TEMPORAL_SAMPLINGS == TEMPORAL_SAMPLINGS
-    assert rcli.TEST_CROPS == rdata.TEST_CROPS
+    assert train_cli.INPUT_NORMS == INPUT_NORMS
+    assert train_cli.TEMPORAL_SAMPLINGS == TEMPORAL_SAMPLINGS
+    assert evaluate_cli.TEST_CROPS == rdata.TEST_CROPS
 
 
 # --- pretrained weights in the 3D-ResNets-PyTorch layout ---------------------------------------

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 from aqua_sim.cli import main, parse_args
-from aqua_sim.rrcommnet.cli import train_options
 from aqua_sim.rrcommnet.train import check_model_flags
+from aqua_sim.rrcommnet.train_cli import train_options
 
 RECIPES = sorted((Path(__file__).resolve().parents[1] / "recipes").glob("*.yaml"))
 

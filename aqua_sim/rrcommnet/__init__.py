@@ -6,7 +6,8 @@ Split like nanoGPT: ``model`` (network and config, no I/O but the pretrained-wei
 processes under torchrun), ``recipes`` (recipe files for ``--config``), ``evaluate`` (the
 paper's 10-crop protocol and metrics; ensembles of saved reports), ``compare`` (paired
 comparison of two saved reports), ``runtime`` (device, precision, allocator), ``cli``
-(``aqua-sim train | evaluate | ensemble | compare | predict``).
+(registers ``aqua-sim train``, from ``train_cli``, and ``evaluate | ensemble | compare |
+predict``, from ``evaluate_cli``).
 
 Importing this package does not import torch; the names below load their module on first use.
 """

@@ -1,5 +1,5 @@
 """``aqua-sim predict --stream VIDEO`` and ``aqua-sim evaluate --conversations``: the flags
-they add (``add_stream_arguments``) and their handlers, hooked into ``rrcommnet/cli.py``."""
+they add (``add_stream_arguments``) and their handlers, hooked into ``evaluate_cli.py``."""
 
 from __future__ import annotations
 
