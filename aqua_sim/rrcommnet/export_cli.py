@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from aqua_sim.rrcommnet.cli import user_error
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -43,8 +45,7 @@ def _export(args: argparse.Namespace) -> int:
         export.export_onnx(model, classes, out)
         difference = check_export(model, export.OnnxRecognizer(out))
     except (ImportError, OSError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return user_error(exc)
     c = model.config
     size_mb = out.stat().st_size / 1e6
     print(

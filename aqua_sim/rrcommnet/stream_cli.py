@@ -8,6 +8,8 @@ import json
 import sys
 from pathlib import Path
 
+from aqua_sim.rrcommnet.cli import user_error
+
 DEFAULT_WINDOW_S = 5.0
 DEFAULT_HOP_S = 0.5
 DEFAULT_THRESHOLD = 0.5
@@ -139,8 +141,7 @@ def run_stream(args: argparse.Namespace) -> int:
             duration_s=result.duration_s,
         )
     except (ImportError, OSError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return user_error(exc)
     print(stream.transcript_text(messages), end="")
     print(
         f"({len(result.windows)} windows of {args.window:g} s every {args.hop:g} s, "
@@ -250,8 +251,7 @@ def evaluate_conversations(args: argparse.Namespace) -> int:
         write_text(out / "transcripts.jsonl", "".join(lines))
         write_json(out / "conversations.json", summary)
     except (ImportError, OSError, ValueError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return user_error(exc)
     o = summary["overall"]
 
     def pct(v):
