@@ -16,7 +16,7 @@ import torch
 from aqua_sim.rrcommnet import data as rdata
 from aqua_sim.rrcommnet import distributed
 from aqua_sim.rrcommnet.checkpoint import bare_state_dict, load_checkpoint, model_from_checkpoint
-from aqua_sim.rrcommnet.train import SAMPLE_LOG_ENV, TrainOptions, train, validate
+from aqua_sim.rrcommnet.train import TrainOptions, train, validate
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -90,7 +90,7 @@ def _torchrun(args, *, sample_log: Path) -> subprocess.CompletedProcess:
         os.environ,
         PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]),
         OMP_NUM_THREADS="1",
-        **{SAMPLE_LOG_ENV: str(sample_log)},
+        **{distributed.SAMPLE_LOG_ENV: str(sample_log)},
     )
     command = [sys.executable, "-m", "torch.distributed.run", "--standalone"]
     command += ["--nproc-per-node", "2", "-m", "aqua_sim.cli", "train", *args]

@@ -11,6 +11,7 @@ optimizer, scheduler, gradient scaler and metrics history for ``--resume``.
 from __future__ import annotations
 
 import dataclasses
+import sys
 from pathlib import Path
 
 import torch
@@ -23,6 +24,7 @@ from aqua_sim.rrcommnet.model import (
     build_rrcommnet,
     torch_load_problem,
 )
+from aqua_sim.rrcommnet.options import CONFIG_FLAGS
 
 CHECKPOINT_FORMAT = "aqua-sim-rrcommnet/1"
 
@@ -146,3 +148,34 @@ def init_from_checkpoint(model: RRCommNet, path: str | Path, dataset: rdata.Gest
         )
     model.load_state_dict(ckpt["model"])
     return ckpt
+
+
+# Config fields a resumed run keeps from its checkpoint whatever the variant now says: they
+# shape no tensor and no option sets them, so a run begun before they existed goes on as it began.
+KEPT_ON_RESUME = ("mask_keep_one",)
+
+
+def resumed_config(
+    config: RRCommNetConfig, ckpt: dict, path: Path, *, model_name: str
+) -> RRCommNetConfig:
+    """``config`` with the run's ``KEPT_ON_RESUME`` values; refused if anything else differs."""
+    stored = RRCommNetConfig.from_dict(ckpt["config"])
+    kept = {name: getattr(stored, name) for name in KEPT_ON_RESUME}
+    for name, value in kept.items():
+        if value != getattr(config, name):
+            print(f"resuming with the run's {name}={value!r}", file=sys.stderr)
+    config = dataclasses.replace(config, **kept)
+    if stored != config:
+        fields = config_differences(config, stored, label="run")
+        flags = [
+            f"{flag} {getattr(stored, name)}"
+            for name, flag in CONFIG_FLAGS.items()
+            if getattr(stored, name) != getattr(config, name)
+        ]
+        fix = f"pass the run's {' '.join(flags)}" if flags else "resume with the run's --model"
+        raise ValueError(
+            f"cannot resume {path}: --model {model_name} differs from the run's "
+            f"model config in {', '.join(fields)} (the options differ, or a variant's default "
+            f"has changed since the run began): {fix}"
+        )
+    return config

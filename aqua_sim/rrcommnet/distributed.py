@@ -11,9 +11,11 @@ gradients are averaged by DDP, and the loop's few scalars (loss, counts) by :fun
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from datetime import timedelta
+from pathlib import Path
 
 import torch
 import torch.distributed as dist
@@ -23,6 +25,10 @@ from aqua_sim.rrcommnet import runtime
 # How long a rank waits at a collective for the others (rank 0 writing a checkpoint, a slow
 # first epoch decoding every clip into the frame cache) before the run fails.
 COLLECTIVE_TIMEOUT = timedelta(minutes=60)
+
+# A folder: every rank appends the sample keys of each epoch it trains on to
+# samples-rank<R>.jsonl there (for checking how the ranks shared the epochs).
+SAMPLE_LOG_ENV = "AQUA_SIM_SAMPLE_LOG"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,6 +74,16 @@ def from_environment(env: Mapping[str, str] = os.environ) -> Processes:
     if not (0 <= processes.rank < processes.world_size and processes.local_rank >= 0):
         raise ValueError(f"torchrun's environment is inconsistent: {processes}")
     return processes
+
+
+def check_batch_splits(batch_size: int, processes: Processes) -> None:
+    """Refuse a ``--batch`` (of all processes together) that the processes cannot share evenly."""
+    if batch_size % processes.world_size:
+        raise ValueError(
+            f"--batch {batch_size} is the batch of all {processes.world_size} processes "
+            f"together and must split evenly among them: pass a multiple of "
+            f"{processes.world_size}"
+        )
 
 
 def pick_device(processes: Processes, requested: str) -> torch.device:
@@ -135,3 +151,14 @@ def share_buffers(model: torch.nn.Module, processes: Processes) -> None:
     if processes.distributed:
         for buffer in model.buffers():
             dist.broadcast(buffer, src=0)
+
+
+def log_samples(sampler: Iterable, processes: Processes, epoch: int) -> None:
+    """With ``AQUA_SIM_SAMPLE_LOG`` set, record the sample keys this rank trains on."""
+    folder = os.environ.get(SAMPLE_LOG_ENV)
+    if not folder:
+        return
+    Path(folder).mkdir(parents=True, exist_ok=True)
+    line = {"epoch": epoch, "rank": processes.rank, "indices": [i for _, i in sampler]}
+    with open(Path(folder) / f"samples-rank{processes.rank}.jsonl", "a") as f:
+        f.write(json.dumps(line) + "\n")

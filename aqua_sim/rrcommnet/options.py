@@ -4,9 +4,10 @@ checkpoint), their checks, and which of them a resumed run must keep."""
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 from aqua_sim.rrcommnet.data.transforms import CROP_SCALES
-from aqua_sim.rrcommnet.model import DEFAULT_CPU_VARIANT
+from aqua_sim.rrcommnet.model import DEFAULT_CPU_VARIANT, get_config
 
 # AdamW peak learning rates. The paper's 1e-4 fine-tunes Kinetics weights; from random weights
 # the CPU variant learns several times faster at 1e-3.
@@ -149,3 +150,27 @@ def check_resume(options: TrainOptions, stored: dict, *, epochs_done: int, path)
         raise ValueError(
             f"cannot resume {path}: it has {epochs_done} epochs, --epochs is {options.epochs}"
         )
+
+
+def check_model_flags(options: TrainOptions) -> None:
+    """Refuse bad --frames / --crop-px / ... before anything is read, naming the flag."""
+    try:
+        get_config(options.model, num_classes=2, **options.model_overrides)
+    except ValueError as exc:
+        message = str(exc)
+        for name, flag in CONFIG_FLAGS.items():
+            if message.startswith(name):
+                message = flag + message[len(name) :]
+        raise ValueError(message) from None
+
+
+def check_run_folder(options: TrainOptions) -> None:
+    """Refuse to overwrite a run, or to resume one that is not there. Every rank checks before
+    it joins the others, so none can see a file rank 0 has just written."""
+    last_path = Path(options.out) / "last.pt"
+    if last_path.exists() and not options.resume:
+        raise FileExistsError(
+            f"{last_path} exists: pass --resume to continue it, or choose a new --out"
+        )
+    if options.resume and not last_path.exists():
+        raise FileNotFoundError(f"--resume: no checkpoint {last_path} to resume from")

@@ -23,7 +23,6 @@ import contextlib
 import dataclasses
 import json
 import math
-import os
 import sys
 import time
 import warnings
@@ -41,6 +40,7 @@ from aqua_sim.rrcommnet import distributed, runtime
 from aqua_sim.rrcommnet.checkpoint import (  # noqa: F401 - imported from here by callers
     CHECKPOINT_FORMAT,
     INPUT_ONLY_FIELDS,
+    KEPT_ON_RESUME,
     atomic_torch_save,
     check_classes,
     config_differences,
@@ -48,6 +48,7 @@ from aqua_sim.rrcommnet.checkpoint import (  # noqa: F401 - imported from here b
     load_checkpoint,
     model_from_checkpoint,
     non_finite_tensors,
+    resumed_config,
 )
 from aqua_sim.rrcommnet.distributed import Processes
 from aqua_sim.rrcommnet.model import (
@@ -63,12 +64,10 @@ from aqua_sim.rrcommnet.options import (  # noqa: F401 - imported from here by c
     FINETUNE_LR,
     SCRATCH_LR,
     TrainOptions,
+    check_model_flags,
     check_resume,
+    check_run_folder,
 )
-
-# A folder: every rank appends the sample keys of each epoch it trains on to
-# samples-rank<R>.jsonl there (for checking how the ranks shared the epochs).
-SAMPLE_LOG_ENV = "AQUA_SIM_SAMPLE_LOG"
 
 
 class TrainingDiverged(ValueError):
@@ -269,58 +268,6 @@ def _size(nbytes: int) -> str:
     return f"{nbytes / 1e9:.1f} GB" if nbytes >= 1e8 else f"{nbytes / 1e6:.1f} MB"
 
 
-def check_model_flags(options: TrainOptions) -> None:
-    """Refuse bad --frames / --crop-px / ... before anything is read, naming the flag."""
-    try:
-        get_config(options.model, num_classes=2, **options.model_overrides)
-    except ValueError as exc:
-        message = str(exc)
-        for name, flag in CONFIG_FLAGS.items():
-            if message.startswith(name):
-                message = flag + message[len(name) :]
-        raise ValueError(message) from None
-
-
-def _check_batch_splits(options: TrainOptions, processes: Processes) -> None:
-    if options.batch_size % processes.world_size:
-        raise ValueError(
-            f"--batch {options.batch_size} is the batch of all {processes.world_size} processes "
-            f"together and must split evenly among them: pass a multiple of "
-            f"{processes.world_size}"
-        )
-
-
-# Config fields a resumed run keeps from its checkpoint whatever the variant now says: they
-# shape no tensor and no option sets them, so a run begun before they existed goes on as it began.
-KEPT_ON_RESUME = ("mask_keep_one",)
-
-
-def _resumed_config(
-    config: RRCommNetConfig, ckpt: dict, path: Path, *, model_name: str
-) -> RRCommNetConfig:
-    """``config`` with the run's ``KEPT_ON_RESUME`` values; refused if anything else differs."""
-    stored = RRCommNetConfig.from_dict(ckpt["config"])
-    kept = {name: getattr(stored, name) for name in KEPT_ON_RESUME}
-    for name, value in kept.items():
-        if value != getattr(config, name):
-            print(f"resuming with the run's {name}={value!r}", file=sys.stderr)
-    config = dataclasses.replace(config, **kept)
-    if stored != config:
-        fields = config_differences(config, stored, label="run")
-        flags = [
-            f"{flag} {getattr(stored, name)}"
-            for name, flag in CONFIG_FLAGS.items()
-            if getattr(stored, name) != getattr(config, name)
-        ]
-        fix = f"pass the run's {' '.join(flags)}" if flags else "resume with the run's --model"
-        raise ValueError(
-            f"cannot resume {path}: --model {model_name} differs from the run's "
-            f"model config in {', '.join(fields)} (the options differ, or a variant's default "
-            f"has changed since the run began): {fix}"
-        )
-    return config
-
-
 # ---------------------------------------------------------------------------------------------
 # The run: set-up, resume, loop.
 
@@ -358,18 +305,6 @@ class TrainingRun:
         """A line on stderr, from rank 0 only."""
         if self.processes.is_main:
             print(text, file=sys.stderr)
-
-
-def _check_run_folder(options: TrainOptions) -> None:
-    """Refuse to overwrite a run, or to resume one that is not there. Every rank checks before
-    it joins the others, so none can see a file rank 0 has just written."""
-    last_path = Path(options.out) / "last.pt"
-    if last_path.exists() and not options.resume:
-        raise FileExistsError(
-            f"{last_path} exists: pass --resume to continue it, or choose a new --out"
-        )
-    if options.resume and not last_path.exists():
-        raise FileNotFoundError(f"--resume: no checkpoint {last_path} to resume from")
 
 
 def _initial_network(options, config, dataset, say) -> RRCommNet:
@@ -415,7 +350,7 @@ def _set_up(options: TrainOptions, processes: Processes, device: torch.device) -
             options.epochs = ckpt["options"].get("epochs", DEFAULT_EPOCHS)
         check_resume(options, ckpt["options"], epochs_done=ckpt["epoch"], path=last_path)
         check_classes(ckpt["class_names"], dataset, last_path)
-        config = _resumed_config(config, ckpt, last_path, model_name=options.model)
+        config = resumed_config(config, ckpt, last_path, model_name=options.model)
 
     net = _initial_network(options, config, dataset, say)
     net = runtime.prepare_model(net, device, channels_last=options.channels_last)
@@ -530,22 +465,11 @@ def _announce(run: TrainingRun) -> None:
     )
 
 
-def _log_samples(run: TrainingRun, epoch: int) -> None:
-    """With ``AQUA_SIM_SAMPLE_LOG`` set, record the sample keys this rank trains on."""
-    folder = os.environ.get(SAMPLE_LOG_ENV)
-    if not folder:
-        return
-    Path(folder).mkdir(parents=True, exist_ok=True)
-    line = {"epoch": epoch, "rank": run.processes.rank, "indices": [i for _, i in run.sampler]}
-    with open(Path(folder) / f"samples-rank{run.processes.rank}.jsonl", "a") as f:
-        f.write(json.dumps(line) + "\n")
-
-
 def _train_epoch(run: TrainingRun, epoch: int) -> dict:
     """One epoch and its validation; returns its metrics line."""
     t0 = time.perf_counter()
     run.sampler.set_epoch(epoch)
-    _log_samples(run, epoch)
+    distributed.log_samples(run.sampler, run.processes, epoch)
     torch.manual_seed(epoch_generator_seed(run.options.seed, epoch, run.processes.rank))
     stats = train_one_epoch(
         run.model,
@@ -639,8 +563,8 @@ def train(options: TrainOptions) -> dict:
     options.validate()
     check_model_flags(options)
     processes = distributed.from_environment()
-    _check_batch_splits(options, processes)
-    _check_run_folder(options)
+    distributed.check_batch_splits(options.batch_size, processes)
+    check_run_folder(options)
     device = distributed.pick_device(processes, options.device)
     distributed.start(processes, device)
     try:
