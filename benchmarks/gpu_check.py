@@ -163,7 +163,7 @@ def _training_step_s(model, config, args, device, amp) -> float:
     GradScaler for float16), on random clips of the input's shape."""
     import torch
 
-    from aqua_sim.rrcommnet import train as rtrain
+    from aqua_sim.rrcommnet.epoch import train_one_epoch
 
     optimizer = torch.optim.AdamW(model.parameters(), lr=1e-4)
     scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda step: 1.0)
@@ -175,7 +175,7 @@ def _training_step_s(model, config, args, device, amp) -> float:
     times = []
     for _ in range(1 + args.repeats):  # the first is a warm-up: cuDNN picks its kernels
         t0 = time.perf_counter()
-        rtrain.train_one_epoch(
+        train_one_epoch(
             model, [(clips, labels)], optimizer, scheduler, device=device, amp_dtype=amp,
             scaler=scaler, accum_steps=1, progress=False, epoch=1,
         )  # fmt: skip

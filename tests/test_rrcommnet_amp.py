@@ -15,7 +15,7 @@ import torch
 
 from aqua_sim.rrcommnet import evaluate as reval
 from aqua_sim.rrcommnet import runtime
-from aqua_sim.rrcommnet import train as rtrain
+from aqua_sim.rrcommnet.epoch import train_one_epoch
 from aqua_sim.rrcommnet.model import build_rrcommnet, get_config
 from aqua_sim.rrcommnet.train import TrainOptions, load_checkpoint, train
 
@@ -60,7 +60,7 @@ def test_the_papers_models_train_and_score_ten_crops_under_autocast(name):
     scaler = torch.amp.GradScaler("cpu", enabled=False)
     clips = torch.randn(2, 8, 3, 48, 48)
     before = model.head.classifier.weight.detach().clone()
-    stats = rtrain.train_one_epoch(
+    stats = train_one_epoch(
         model, [(clips, torch.tensor([0, 3]))], optimizer,
         torch.optim.lr_scheduler.LambdaLR(optimizer, lambda step: 1.0),
         device=CPU, amp_dtype=torch.bfloat16, scaler=scaler, accum_steps=1, progress=False,

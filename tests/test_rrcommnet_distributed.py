@@ -16,7 +16,8 @@ import torch
 from aqua_sim.rrcommnet import data as rdata
 from aqua_sim.rrcommnet import distributed
 from aqua_sim.rrcommnet.checkpoint import bare_state_dict, load_checkpoint, model_from_checkpoint
-from aqua_sim.rrcommnet.train import TrainOptions, train, validate
+from aqua_sim.rrcommnet.epoch import validate
+from aqua_sim.rrcommnet.train import TrainOptions, train
 
 REPO = Path(__file__).resolve().parents[1]
 

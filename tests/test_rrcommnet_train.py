@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from aqua_sim.rrcommnet import data as rdata
+from aqua_sim.rrcommnet import epoch as repoch
 from aqua_sim.rrcommnet import runtime
 from aqua_sim.rrcommnet import train as rtrain
 from aqua_sim.rrcommnet.model import build_rrcommnet, get_config
@@ -37,7 +38,7 @@ def _options(data, out, **overrides) -> TrainOptions:
 
 def _train_accuracy(model, dataset_root) -> float:
     records = rdata.open_dataset(dataset_root).split("train")
-    return rtrain.validate(
+    return repoch.validate(
         model, records, config=model.config, device=CPU, amp_dtype=None, workers=0
     )
 
@@ -346,7 +347,7 @@ def test_heldout_validation_takes_whole_conditions():
 
 
 def test_warmup_then_cosine_schedule():
-    factor = rtrain.warmup_cosine(100, 0.05)
+    factor = repoch.warmup_cosine(100, 0.05)
     assert factor(0) == pytest.approx(0.2) and factor(4) == pytest.approx(1.0)
     values = [factor(s) for s in range(5, 100)]
     assert all(a >= b for a, b in zip(values, values[1:], strict=False))
