@@ -11,7 +11,7 @@ import torch
 
 from aqua_sim.rrcommnet import data as rdata
 from aqua_sim.rrcommnet import epoch as repoch
-from aqua_sim.rrcommnet import runtime
+from aqua_sim.rrcommnet import run_data, runtime
 from aqua_sim.rrcommnet import train as rtrain
 from aqua_sim.rrcommnet.model import build_rrcommnet, get_config
 from aqua_sim.rrcommnet.train import TrainOptions, load_checkpoint, model_from_checkpoint, train
@@ -338,11 +338,11 @@ def test_heldout_validation_takes_whole_conditions():
             return records
 
     options = TrainOptions(data="/x", out="/y", val="heldout", val_conditions=2, seed=5)
-    train_part, val_part = rtrain.split_train_val(FakeDataset(), options)
+    train_part, val_part = run_data.split_train_val(FakeDataset(), options)
     held = {r.condition for r in val_part}
     assert len(held) == 2 and not held & {r.condition for r in train_part}
     assert len(train_part) + len(val_part) == len(records)
-    again = rtrain.split_train_val(FakeDataset(), options)[1]
+    again = run_data.split_train_val(FakeDataset(), options)[1]
     assert [r.rel_path for r in again] == [r.rel_path for r in val_part]  # seeded
 
 

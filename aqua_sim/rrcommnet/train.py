@@ -15,6 +15,10 @@ conditions of the training split (the test split stays unseen, as in the paper's
 ``val="test"`` validates on the test split instead, which makes the test figures optimistic.
 It scores the centre crop of every test input of a clip (``data.test_chunks``: consecutive
 windows, or one input over the whole clip), cheaper than the 10 crops of ``evaluate``.
+
+Below, a run's steps in the order it takes them, and :func:`train`, which calls them: set-up
+(its data from :mod:`~aqua_sim.rrcommnet.run_data`), resume, then per epoch the passes of
+:mod:`~aqua_sim.rrcommnet.epoch` and the checkpoints.
 """
 
 from __future__ import annotations
@@ -26,13 +30,12 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import torch
 from torch.utils.data import DataLoader
 
 from aqua_sim.io import write_text
 from aqua_sim.rrcommnet import data as rdata
-from aqua_sim.rrcommnet import distributed, runtime
+from aqua_sim.rrcommnet import distributed, run_data, runtime
 from aqua_sim.rrcommnet.checkpoint import (  # noqa: F401 - imported from here by callers
     CHECKPOINT_FORMAT,
     INPUT_ONLY_FIELDS,
@@ -72,64 +75,6 @@ from aqua_sim.rrcommnet.options import (  # noqa: F401 - imported from here by c
     check_resume,
     check_run_folder,
 )
-
-# ---------------------------------------------------------------------------------------------
-# Data split.
-
-
-def split_train_val(dataset: rdata.GestureDataset, options: TrainOptions):
-    """Training records and validation records (maybe empty) as the options ask."""
-    train = dataset.split("train")
-    if options.val == "test":
-        return train, dataset.split("test")
-    if options.val == "none" or options.val_conditions == 0:
-        return train, []
-    conditions = sorted({r.condition for r in train})
-    if len(conditions) <= options.val_conditions:
-        raise rdata.DatasetError(
-            f"{dataset.root / 'train' / 'metadata.jsonl'} has {len(conditions)} training "
-            f"conditions; cannot hold out {options.val_conditions} for validation "
-            "(use --val test or --val none)"
-        )
-    rng = np.random.default_rng([options.seed, 7])
-    held = set(rng.choice(conditions, size=options.val_conditions, replace=False).tolist())
-    return [r for r in train if r.condition not in held], [r for r in train if r.condition in held]
-
-
-# ---------------------------------------------------------------------------------------------
-# Checks before a run starts.
-
-
-def check_cache_fits(dataset, records, *, crop_px: int, copies: int = 1) -> None:
-    """Before any clip is decoded: say what ``--cache-frames`` will hold (``copies`` times: one
-    per process of this machine), and refuse it when that exceeds the memory available now (an
-    out-of-memory kill would come only after the first epoch's decoding, many minutes in)."""
-    width, height = dataset.info.get("width"), dataset.info.get("height")
-    if not (isinstance(width, int) and isinstance(height, int)):
-        return  # not written by generate.py: the frame size is not known before decoding
-    need = copies * rdata.FrameCache.expected_nbytes(
-        records, width=width, height=height, crop_px=crop_px
-    )
-    free = runtime.available_memory_bytes()
-    where = f"{len(records)} clips of {dataset.root} at {crop_px} px"
-    if copies > 1:
-        where += f", once in each of {copies} processes"
-    if free is not None and need > free:
-        raise ValueError(
-            f"--cache-frames: the decoded frames of {where} need about {_size(need)}, but "
-            f"{_size(free)} is available; drop --cache-frames (--no-cache-frames over a "
-            "recipe's; and decode every epoch with --workers 1) or use a smaller --crop-px"
-        )
-    free_text = f", {_size(free)} available" if free is not None else ""
-    print(f"--cache-frames: {where} take about {_size(need)}{free_text}", file=sys.stderr)
-
-
-def _size(nbytes: int) -> str:
-    return f"{nbytes / 1e9:.1f} GB" if nbytes >= 1e8 else f"{nbytes / 1e6:.1f} MB"
-
-
-# ---------------------------------------------------------------------------------------------
-# The run: set-up, resume, loop.
 
 
 @dataclasses.dataclass
@@ -192,7 +137,7 @@ def _set_up(options: TrainOptions, processes: Processes, device: torch.device) -
     runtime.set_threads(options.threads)
     torch.manual_seed(options.seed)
     dataset = rdata.open_dataset(options.data)
-    train_records, val_records = split_train_val(dataset, options)
+    train_records, val_records = run_data.split_train_val(dataset, options)
     config = get_config(options.model, num_classes=len(dataset.classes), **options.model_overrides)
     amp_dtype = runtime.autocast_dtype(device, cpu_bf16=options.bf16)
     if device.type == "cpu" and options.bf16 and amp_dtype is None:
@@ -218,41 +163,14 @@ def _set_up(options: TrainOptions, processes: Processes, device: torch.device) -
         net.parameters(), lr=options.lr, weight_decay=options.weight_decay
     )
 
-    sampler = rdata.EpochSampler(
-        len(train_records),
-        seed=options.seed,
-        shard=processes.rank,
-        num_shards=processes.world_size,
-    )
-    cache = None
-    if options.cache_frames:
-        if processes.is_main or processes.local_rank == 0:
-            check_cache_fits(
-                dataset,
-                train_records + val_records,
-                crop_px=config.crop_px,
-                copies=processes.local_world_size,
-            )
-        cache = rdata.FrameCache(crop_px=config.crop_px)
-    train_set = rdata.TrainClips.for_model(
-        train_records,
-        dataset.classes,
-        config,
-        seed=options.seed,
-        flip=options.flip,
-        cache=cache,
-        crop_scales=options.crop_scales,
-        colour_jitter=options.colour_jitter,
-    )
-    loader = DataLoader(
-        train_set,
-        batch_size=options.batch_size // processes.world_size,
-        sampler=sampler,
-        num_workers=options.workers,
-        worker_init_fn=rdata.worker_init,
-        generator=rdata.loader_generator(),
-        persistent_workers=options.workers > 0,
-        pin_memory=device.type == "cuda",
+    sampler, cache, loader = run_data.training_loader(
+        options,
+        processes,
+        device,
+        dataset=dataset,
+        train_records=train_records,
+        val_records=val_records,
+        config=config,
     )
     steps_per_epoch = math.ceil(len(loader) / options.accum_steps)
     scheduler = torch.optim.lr_scheduler.LambdaLR(
