@@ -2,12 +2,15 @@
 
 Split like nanoGPT: ``model`` (network and config, no I/O but the pretrained-weight loader),
 ``data`` (dataset reader, decoding, transforms), ``options`` (what a run is), ``train``
-(set-up, resume, loop), ``checkpoint`` (writing and reading them), ``distributed`` (several
-processes under torchrun), ``recipes`` (recipe files for ``--config``), ``evaluate`` (the
-paper's 10-crop protocol and metrics; ensembles of saved reports), ``compare`` (paired
-comparison of two saved reports), ``runtime`` (device, precision, allocator), ``cli``
-(registers ``aqua-sim train``, from ``train_cli``, and ``evaluate | ensemble | compare |
-predict``, from ``evaluate_cli``).
+(set-up, resume, loop), ``run_data`` (a run's split, frame cache and loader), ``epoch`` (one
+epoch's training and validation passes), ``checkpoint`` (writing and reading them),
+``distributed`` (several processes under torchrun), ``recipes`` (recipe files for
+``--config``), ``evaluate`` (the paper's 10-crop protocol and metrics; ensembles of saved
+reports), ``compare`` (paired comparison of two saved reports), ``runtime`` (device,
+precision, allocator), and the subcommands: ``train_cli`` (``aqua-sim train``) and
+``evaluate_cli`` (``evaluate | ensemble | compare | predict``), registered by ``cli`` with the
+flags they share, ``stream_cli`` (``predict --stream``, ``evaluate --conversations``) and
+``export_cli`` (``export``).
 
 Importing this package does not import torch; the names below load their module on first use.
 """
