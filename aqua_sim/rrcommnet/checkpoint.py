@@ -1,5 +1,6 @@
-"""The trainer's checkpoints: writing them whole, reading them safely, and turning them back
-into a network.
+"""The trainer's checkpoints: writing them whole, reading them safely, turning them back into
+a network, and which config fields a run may change from its checkpoint's (``--init``,
+``--resume``).
 
 A checkpoint is a dict saved with ``torch.save`` and read with ``weights_only=True``:
 ``format``, ``config`` (the ``RRCommNetConfig``), ``class_names``, ``options`` (the

@@ -4,8 +4,10 @@ they train one model with ``DistributedDataParallel``, gloo on CPUs, NCCL on CUD
 The processes find each other through the variables torchrun sets (``RANK``, ``WORLD_SIZE``,
 ``LOCAL_RANK``, ``LOCAL_WORLD_SIZE``, ``MASTER_ADDR``, ``MASTER_PORT``); without them, or with
 ``WORLD_SIZE=1``, training is one plain process with no process group, exactly as before.
-Each process ("rank") reads its own share of every epoch (``data.EpochSampler`` shards);
-gradients are averaged by DDP, and the loop's few scalars (loss, counts) by :func:`all_sum`.
+Each process ("rank") reads its own share of every epoch (``data.EpochSampler`` shards, of a
+``--batch`` that :func:`check_batch_splits` sees split evenly; ``AQUA_SIM_SAMPLE_LOG`` records
+them); gradients are averaged by DDP, and the loop's few scalars (loss, counts) by
+:func:`all_sum`.
 """
 
 from __future__ import annotations

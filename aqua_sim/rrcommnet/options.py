@@ -118,7 +118,7 @@ _FLAGS = {
     "warmup_frac": "no flag: TrainOptions.warmup_frac",
 }
 
-# Model config fields that `aqua-sim train` options set, and those options (cli.py reads them
+# Model config fields that `aqua-sim train` options set, and those options (train_cli.py reads them
 # into model_overrides; a refused resume names them).
 CONFIG_FLAGS = {
     "num_frames": "--frames",
