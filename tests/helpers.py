@@ -53,3 +53,18 @@ def copy_dataset(root: Path, dest: Path) -> Path:
     """A private copy of a dataset that a test may damage."""
     shutil.copytree(root, dest)
     return dest
+
+
+def data_root_copy(dest: Path, gestures: dict[str, str] = (), waters: dict[str, str] = ()) -> Path:
+    """A folder for ``$AQUA_SIM_ROOT``: copies of gestures/ and environments/ with extra files
+    (name -> YAML text) written into them, and a link to assets/."""
+    from aqua_sim import ASSETS_DIR, ENVIRONMENTS_DIR, GESTURES_DIR
+
+    dest.mkdir(parents=True, exist_ok=True)
+    shutil.copytree(GESTURES_DIR, dest / "gestures")
+    shutil.copytree(ENVIRONMENTS_DIR, dest / "environments")
+    (dest / "assets").symlink_to(ASSETS_DIR, target_is_directory=True)
+    for folder, extra in (("gestures", gestures), ("environments", waters)):
+        for name, text in dict(extra).items():
+            (dest / folder / name).write_text(text)
+    return dest

@@ -14,7 +14,7 @@ segments:
   - {duration: 1.0, yaw: 30}
   - repeat: 2
     segments:
-      - {duration: 0.5, roll_rate: 720}
+      - {duration: 1.0, roll_rate: 360}
 """
 
 
@@ -28,8 +28,8 @@ def test_good_file_loads_and_unrolls_repeats(tmp_path):
     g = load_gesture(write(tmp_path, GOOD))
     segments = g.segments()
     assert g.id == "test_gesture" and len(segments) == 3
-    assert g.duration_s == pytest.approx(2.0)
-    assert segments[1].rotation_rad[0] == pytest.approx(2 * 3.141592653589793)  # 720 deg/s x 0.5 s
+    assert g.duration_s == pytest.approx(3.0)
+    assert segments[1].rotation_rad[0] == pytest.approx(2 * 3.141592653589793)  # 360 deg/s x 1 s
 
 
 @pytest.mark.parametrize(
@@ -43,8 +43,8 @@ def test_good_file_loads_and_unrolls_repeats(tmp_path):
         ("type: CC", "type: XX", "type", "valid choices: D, I/C, CC"),
         ("index: 1", "index: one", "index", "integer"),
         (
-            "roll_rate: 720",
-            "roll_rate: 720, roll: 5",
+            "roll_rate: 360",
+            "roll_rate: 360, roll: 5",
             "segments[1].segments[0].roll_rate",
             "either",
         ),
@@ -83,7 +83,7 @@ def test_variation_keeps_whole_turns_and_scales_the_rest(tmp_path):
 
 
 def test_autopilot_file_is_validated(tmp_path):
-    from aqua_sim.sim.simulate import AUTOPILOT_YAML, load_sim_config
+    from aqua_sim.sim.autopilot import AUTOPILOT_YAML, load_sim_config
 
     config = load_sim_config()
     assert config.control_period_max_s <= 0.02 and config.attitude.torque_limit_n_m[1] > 0
@@ -102,3 +102,12 @@ def test_autopilot_file_is_validated(tmp_path):
         with pytest.raises(ConfigError) as info:
             load_sim_config(path)
         assert str(path) in str(info.value) and f"'{field}'" in str(info.value), str(info.value)
+
+
+def test_duplicate_label_is_refused_naming_both_files(tmp_path):
+    write(tmp_path, GOOD, "a.yaml")
+    write(tmp_path, GOOD.replace("index: 1", "index: 2"), "b.yaml")
+    with pytest.raises(ConfigError, match="label TEST is also that of") as info:
+        load_gestures(tmp_path)
+    assert "a.yaml" in str(info.value) and "b.yaml" in str(info.value)
+    assert "'name'" in str(info.value)

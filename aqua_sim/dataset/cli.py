@@ -197,6 +197,14 @@ def add_generate_arguments(p: argparse.ArgumentParser) -> None:
         "(docs/dataset.md); not with --instances, --layers or --robot-colour per-clip",
     )
     p.add_argument(
+        "--allow-infeasible",
+        action="store_true",
+        help="for experiments: load gestures that ask for more than the autopilot's rate "
+        "limits, and label clips whose gesture missed a segment target (by default such a "
+        "clip is not written but reported as failed, naming the file, the segment and the "
+        "commanded and achieved angles)",
+    )
+    p.add_argument(
         "--overwrite",
         action="store_true",
         help="delete the dataset in OUT (only the generator's own files) and start "
@@ -298,6 +306,7 @@ def run_generate(args: argparse.Namespace) -> int:
             robot_colour=args.robot_colour,
             engine=args.engine,
             ray_address=args.ray_address,
+            allow_infeasible=args.allow_infeasible,
         )
     except (DatasetError, ConfigError) as exc:
         return _error("generate", str(exc))
@@ -411,6 +420,7 @@ def run_preview(args: argparse.Namespace) -> int:
     from aqua_sim.config import ConfigError
     from aqua_sim.dataset.format import DatasetError
     from aqua_sim.dataset.tools import preview_clip
+    from aqua_sim.sim.flight import GestureNotFlown
 
     try:
         paths = preview_clip(
@@ -423,7 +433,7 @@ def run_preview(args: argparse.Namespace) -> int:
             fps=args.fps,
             robot_colour=args.robot_colour,
         )
-    except (DatasetError, ConfigError) as exc:
+    except (DatasetError, ConfigError, GestureNotFlown) as exc:
         return _error("preview", str(exc))
     for kind, path in paths.items():
         print(f"{kind:13s} {path}")

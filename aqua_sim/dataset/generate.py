@@ -83,6 +83,7 @@ class _Request:
     robot_colour: str
     engine: str
     ray_address: str | None
+    allow_infeasible: bool
 
 
 @dataclasses.dataclass(frozen=True)
@@ -113,6 +114,7 @@ def generate_dataset(
     robot_colour: str = "condition",
     engine: str = "local",
     ray_address: str | None = None,
+    allow_infeasible: bool = False,
     progress: bool = True,
 ) -> GenerationReport:
     """Render the dataset into ``out_dir``, resuming (or extending) what an earlier run made.
@@ -122,10 +124,12 @@ def generate_dataset(
     ``robot_colour`` is ``"condition"`` (each condition's own) or ``"per-clip"`` (drawn per clip).
     ``engine`` is ``"local"`` (worker processes here) or ``"ray"`` (actors on a Ray cluster at
     ``ray_address``: ``"auto"``, ``"HOST:PORT"``, or None for ``RAY_ADDRESS`` or else a Ray
-    started here); the dataset is the same. Raises :class:`DatasetError` for bad arguments or a
-    refused ``out_dir``; clip failures do not raise, they are in the report. Local workers are
-    started with ``spawn``, which re-imports the calling script: call this under
-    ``if __name__ == "__main__":`` in a script.
+    started here); the dataset is the same. A clip whose gesture was not flown as written
+    (``sim.flight``) is a failed clip, unless ``allow_infeasible`` (for experiments: it is then
+    labelled, and its record's ``flight`` says how far off it was). Raises
+    :class:`DatasetError` for bad arguments or a refused ``out_dir``; clip failures do not
+    raise, they are in the report. Local workers are started with ``spawn``, which re-imports
+    the calling script: call this under ``if __name__ == "__main__":`` in a script.
     """
     request = _check_arguments(
         gestures=gestures,
@@ -141,6 +145,7 @@ def generate_dataset(
         robot_colour=robot_colour,
         engine=engine,
         ray_address=ray_address,
+        allow_infeasible=allow_infeasible,
     )
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
@@ -204,13 +209,14 @@ def _check_arguments(**kw) -> _Request:
         robot_colour=check_robot_colour(kw["robot_colour"]),
         engine=engine,
         ray_address=kw["ray_address"],
+        allow_infeasible=bool(kw["allow_infeasible"]),
     )
 
 
 def _plan(r: _Request) -> _Plan:
     """Every clip, its seeds, and the config that decides the dataset's bytes."""
     all_gestures, selected, chosen = resolve_inputs(
-        r.gestures, r.conditions, r.random_conditions, r.seed
+        r.gestures, r.conditions, r.random_conditions, r.seed, r.allow_infeasible
     )
     jobs = plan_jobs(
         selected,
@@ -231,8 +237,11 @@ def _plan(r: _Request) -> _Plan:
         layers=r.layers,
         max_duration_s=r.max_duration_s,
         robot_colour=r.robot_colour,
+        allow_infeasible=r.allow_infeasible,
     )
-    settings = ClipSettings(r.size[0], r.size[1], r.fps, r.layers, r.max_duration_s)
+    settings = ClipSettings(
+        r.size[0], r.size[1], r.fps, r.layers, r.max_duration_s, r.allow_infeasible
+    )
     return _Plan(
         all_gestures=all_gestures,
         conditions={c.id: c for c in chosen},

@@ -192,12 +192,14 @@ def check_int(name: str, value, minimum: int, maximum: int) -> int:
     return int(value)
 
 
-def resolve_inputs(gestures, conditions, random_conditions: int, seed: int):
+def resolve_inputs(
+    gestures, conditions, random_conditions: int, seed: int, allow_infeasible: bool = False
+):
     """All messages (class list), and the messages and conditions selected for this run."""
     from aqua_sim.conditions import load_conditions, resolve_conditions, sample_conditions
     from aqua_sim.sim.gestures import load_gestures, resolve_gestures
 
-    all_gestures = load_gestures()
+    all_gestures = load_gestures(allow_infeasible=allow_infeasible)
     try:
         selected = resolve_gestures(gestures, all_gestures)
         chosen = resolve_conditions(conditions, load_conditions())
@@ -260,6 +262,7 @@ def resolved_config(
     layers,
     max_duration_s,
     robot_colour="condition",
+    allow_infeasible=False,
 ) -> dict:
     """Everything that decides the dataset's bytes; a resumed run must match it exactly."""
     config = {
@@ -285,6 +288,8 @@ def resolved_config(
     # Only when not the default, so datasets made before the setting existed still resume.
     if robot_colour != "condition":
         config["robot_colour"] = robot_colour
+    if allow_infeasible:  # clips whose gesture missed a target are labelled too
+        config["allow_infeasible"] = True
     return config
 
 

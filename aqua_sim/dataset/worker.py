@@ -47,6 +47,7 @@ class ClipOutput:
     variation: dict
     sim_warnings: int
     timings_s: dict
+    flight: dict  # sim.flight.FlightCheck.to_record(): segment-end errors, duration
 
 
 def truncate(traj, max_frames: int):
@@ -82,12 +83,16 @@ def render_clip(
     fps: float,
     layers: bool = False,
     max_duration_s: float | None = None,
+    allow_infeasible: bool = False,
 ) -> ClipOutput:
     """Simulate, render and encode one clip; its files come back as bytes (nothing is written).
 
-    ``layers``: also give the depth and mask layers (the renderer must make them).
+    ``layers``: also give the depth and mask layers (the renderer must make them). A gesture
+    that was not flown as written (``sim.flight``) raises ``GestureNotFlown`` before anything
+    is rendered, unless ``allow_infeasible``: the clip would carry a label it lacks.
     """
     from aqua_sim.conditions import ROBOT_COLOURS
+    from aqua_sim.sim.flight import GestureNotFlown, check_flight
     from aqua_sim.sim.simulate import simulate_gesture
 
     timings = dict.fromkeys(STAGES, 0.0)
@@ -109,6 +114,9 @@ def render_clip(
         start_pos_m=condition.start_pos_m,
     )
     full_frames = traj.num_frames
+    flight = check_flight(gesture, traj)
+    if not flight.ok and not allow_infeasible:
+        raise GestureNotFlown(f"not labelled, not flown as written: {flight.message()}")
     if max_duration_s is not None:
         traj = truncate(traj, max(1, math.floor(max_duration_s * fps + 1e-9)))
     timings["simulation"] = time.perf_counter() - t0
@@ -168,6 +176,7 @@ def render_clip(
         variation=jsonable(traj.info.get("variation", {})),
         sim_warnings=int(traj.info.get("warnings", 0)),
         timings_s=timings,
+        flight=flight.to_record(),
     )
 
 
@@ -180,6 +189,7 @@ class ClipSettings:
     fps: float
     layers: tuple[str, ...]
     max_duration_s: float | None
+    allow_infeasible: bool = False
 
 
 def paths_for(out_dir: Path, job: ClipJob, layers: bool) -> tuple[Path, Path, Path | None]:
@@ -228,6 +238,7 @@ def clip_record(
         "truncated": output.frames < output.full_frames,
         "ground_truth": f"../ground_truth/{job.clip_id}.npz",
         "sim_warnings": output.sim_warnings,
+        "flight": output.flight,
     }
     if settings.layers:
         record["layers"] = f"../layers/{job.clip_id}.npz"
@@ -264,6 +275,7 @@ class ClipHandler:
             fps=s.fps,
             layers=bool(s.layers),
             max_duration_s=s.max_duration_s,
+            allow_infeasible=s.allow_infeasible,
         )
         timings = dict(output.timings_s, setup=setup_s)
         return {

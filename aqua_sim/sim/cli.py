@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 import sys
+import warnings
 from pathlib import Path
 
 
@@ -17,14 +18,17 @@ def register(sub: argparse._SubParsersAction) -> None:
             "Flies each gesture and prints, per gesture, the worst geodesic orientation error at "
             "a segment end, the duration against the paper's measured average, the accumulated "
             "rotation of multi-turn segments (and, with --json, the displacement). Exit code 1 "
-            "if any gesture misses its angles by more than --tolerance-deg."
+            "if any segment misses its target attitude by more than --tolerance-deg or a "
+            "multi-turn rotation by more than 5 %% (the misses are listed), unless "
+            "--allow-infeasible; 2 for bad arguments or a gesture file that is refused."
         ),
     )
     p.add_argument(
         "gestures",
         nargs="*",
         metavar="MESSAGE",
-        help="gesture ids (file stems in gestures/); default: all",
+        help="gesture ids (file stems in gestures/) or paths to gesture files (*.yaml); "
+        "default: all",
     )
     p.add_argument(
         "--seed",
@@ -40,6 +44,12 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="orientation error allowed at a segment end (default 5)",
     )
     p.add_argument(
+        "--allow-infeasible",
+        action="store_true",
+        help="for experiments: fly gestures that ask for more than the autopilot's rate limits "
+        "(a warning instead of a refusal) and exit 0 even when a segment misses its target",
+    )
+    p.add_argument(
         "--save",
         metavar="FILE.npz",
         default=None,
@@ -50,11 +60,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(handler=run)
 
 
-def gesture_summary(gesture, traj) -> dict:
+def gesture_summary(gesture, traj, check) -> dict:
     """Worst segment-end error, duration error and multi-turn accumulation of one flight."""
     import numpy as np
 
-    errors = [math.degrees(r.orientation_error_rad) for r in traj.segments]
     spins = []
     for r in traj.segments:
         for axis, (cmd, acc) in enumerate(
@@ -72,28 +81,48 @@ def gesture_summary(gesture, traj) -> dict:
     paper = gesture.paper_duration_s
     return {
         "gesture": gesture.id,
-        "worst_error_deg": max(errors),
-        "worst_segment": int(np.argmax(errors)),
+        "worst_error_deg": check.worst_error_deg,
+        "worst_segment": check.worst_segment,
         "duration_s": traj.duration_s,
+        "nominal_duration_s": check.nominal_duration_s,
         "paper_duration_s": paper,
         "duration_error_pct": None if paper is None else 100.0 * (traj.duration_s - paper) / paper,
         "spins": spins,
         "displacement_m": (traj.pos_m[-1] - traj.pos_m[0]).tolist(),
         "finite": bool(np.isfinite(traj.qpos).all()),
+        "flown_as_written": check.ok,
+        "misses": [m.line() for m in check.misses],
     }
+
+
+def _chosen_gestures(names: list[str], allow_infeasible: bool) -> list:
+    """Gestures by id from gestures/, or by path to a file (for trying a new one)."""
+    from aqua_sim.sim.gestures import load_gesture, load_gestures, resolve_gestures
+
+    files = [n for n in names if n.endswith((".yaml", ".yml")) or Path(n).is_file()]
+    ids = [n for n in names if n not in files]
+    chosen = [load_gesture(n, allow_infeasible=allow_infeasible) for n in files]
+    if ids or not files:
+        chosen += resolve_gestures(ids, load_gestures(allow_infeasible=allow_infeasible))
+    return chosen
 
 
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from aqua_sim.sim.gestures import load_gestures, resolve_gestures
+    from aqua_sim.config import ConfigError
+    from aqua_sim.sim.flight import check_flight
     from aqua_sim.sim.simulate import simulate_gesture
 
     try:
-        chosen = resolve_gestures(args.gestures, load_gestures())
-    except ValueError as exc:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            chosen = _chosen_gestures(args.gestures, args.allow_infeasible)
+    except (ValueError, ConfigError) as exc:
         print(f"aqua-sim simulate: {exc}", file=sys.stderr)
         return 2
+    for warning in caught:
+        print(f"aqua-sim simulate: warning: {warning.message}", file=sys.stderr)
     if args.save and len(chosen) != 1:
         print("aqua-sim simulate: --save needs exactly one gesture", file=sys.stderr)
         return 2
@@ -106,8 +135,9 @@ def run(args: argparse.Namespace) -> int:
     for gesture in chosen:
         rng = None if args.seed is None else np.random.default_rng(args.seed)
         traj = simulate_gesture(gesture, rng=rng, vary=args.seed is not None, fps=args.fps)
-        summary = gesture_summary(gesture, traj)
-        failed |= summary["worst_error_deg"] > args.tolerance_deg or not summary["finite"]
+        check = check_flight(gesture, traj, tolerance_deg=args.tolerance_deg)
+        summary = gesture_summary(gesture, traj, check)
+        failed |= not check.ok or not summary["finite"]
         if args.json:
             print(json.dumps(summary))
         else:
@@ -121,8 +151,13 @@ def run(args: argparse.Namespace) -> int:
                 f"{gesture.id:22s} {summary['worst_error_deg']:7.2f} deg {traj.duration_s:7.2f}s "
                 f"{versus}  {spins}"
             )
+            for miss in check.misses:
+                print(f"  NOT FLOWN AS WRITTEN: {check.gesture_path}: {miss.line()}")
         if args.save:
             save_trajectory(args.save, traj)
+    if failed and args.allow_infeasible:
+        print("some segments missed their targets (exit 0: --allow-infeasible)", file=sys.stderr)
+        return 0
     return 1 if failed else 0
 
 

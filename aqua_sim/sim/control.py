@@ -20,7 +20,7 @@ from aqua_sim.sim import rotations
 
 @dataclasses.dataclass(frozen=True)
 class AttitudeGains:
-    """Gains per body axis (roll, pitch, yaw); values in ``assets/aqua/autopilot.yaml``."""
+    """Gains per body axis (roll, pitch, yaw); values in ``aqua_sim/sim/autopilot.yaml``."""
 
     attitude_p_1_s: tuple[float, float, float]  # rad/s of rate per rad of attitude error
     rate_p_n_m_s: tuple[float, float, float]  # N m per rad/s of rate error
@@ -107,7 +107,7 @@ class AttitudeController:
 
 @dataclasses.dataclass(frozen=True)
 class DepthGains:
-    """Depth-hold PID; values in ``assets/aqua/autopilot.yaml``."""
+    """Depth-hold PID; values in ``aqua_sim/sim/autopilot.yaml``."""
 
     p_n_m: float  # N per m of depth error
     i_n_m_s: float  # N per m s of integrated error

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +27,8 @@ MESSAGE_TYPES = ("D", "I/C", "CC")  # directive, information/command, communicat
 AXES = ("roll", "pitch", "yaw")
 SPIN_RAMP = 0.2  # default ramp fraction of segments that turn a full circle or more
 MOVE_RAMP = 0.5  # default ramp fraction of other segments (a smooth bell-shaped rate)
+TEMPO_RANGE = (0.9, 1.1)  # a varied instance's durations are multiplied by a factor in here
+AMPLITUDE_RANGE = (0.95, 1.05)  # and its angles that are not whole turns by one in here
 
 _SEGMENT_KEYS = (*AXES, *(f"{a}_rate" for a in AXES), "duration", "surge", "heave", "ramp", "note")
 _BLOCK_KEYS = ("repeat", "segments", "note")
@@ -86,22 +89,26 @@ class Gesture:
 
     def segments(self) -> tuple[Segment, ...]:
         """The flat sequence of segments, repeats unrolled."""
-        out: list[Segment] = []
+        return tuple(segment for segment, _ in _flatten(self.items, "segments"))
 
-        def walk(items):
-            for item in items:
-                if isinstance(item, Block):
-                    for _ in range(item.repeat):
-                        walk(item.items)
-                else:
-                    out.append(item)
-
-        walk(self.items)
-        return tuple(out)
+    def segment_fields(self) -> tuple[str, ...]:
+        """The file's field of each flattened segment, e.g. ``segments[1].segments[0]``."""
+        return tuple(where for _, where in _flatten(self.items, "segments"))
 
     @property
     def duration_s(self) -> float:
         return float(sum(s.duration_s for s in self.segments()))
+
+
+def _flatten(items: tuple, where: str) -> list[tuple[Segment, str]]:
+    out = []
+    for i, item in enumerate(items):
+        if isinstance(item, Block):
+            for _ in range(item.repeat):
+                out += _flatten(item.items, f"{where}[{i}].segments")
+        else:
+            out.append((item, f"{where}[{i}]"))
+    return out
 
 
 def _parse_segment(f: Fields) -> Segment:
@@ -145,13 +152,23 @@ def _parse_items(fields: list[Fields]) -> tuple:
     return tuple(items)
 
 
-def load_gesture(path: Path | str) -> Gesture:
-    """Reads and validates one gesture file; errors name the file and the field."""
+def load_gesture(
+    path: Path | str,
+    *,
+    allow_infeasible: bool = False,
+    rate_limits_rad_s: tuple[float, float, float] | None = None,
+) -> Gesture:
+    """Reads and validates one gesture file; errors name the file and the field.
+
+    A segment whose fastest varied instance asks for a body rate above the autopilot's limit
+    (``rate_limits_rad_s``; default: the shipped ``autopilot.yaml``) cannot be flown as written
+    and is refused, or only warned about with ``allow_infeasible`` (for experiments).
+    """
     path = Path(path)
     f = load_yaml(path)
     f.check_keys(_GESTURE_KEYS, required=("name", "index", "type", "description", "segments"))
     paper = f.number("paper_duration_s", positive=True) if f.has("paper_duration_s") else None
-    return Gesture(
+    gesture = Gesture(
         id=path.stem,
         name=f.string("name"),
         index=f.integer("index", minimum=1),
@@ -162,28 +179,90 @@ def load_gesture(path: Path | str) -> Gesture:
         paper_duration_s=paper,
         path=str(path),
     )
+    if rate_limits_rad_s is None:
+        from aqua_sim.sim.autopilot import load_sim_config
+
+        rate_limits_rad_s = load_sim_config().attitude.rate_limit_rad_s
+    for field, message in rate_problems(gesture, rate_limits_rad_s):
+        if not allow_infeasible:
+            raise ConfigError(path, field, f"{message}, or pass --allow-infeasible")
+        warnings.warn(f"{path}: field '{field}': {message}", stacklevel=2)
+    return gesture
 
 
-def load_gestures(directory: Path | str = GESTURES_DIR) -> dict[str, Gesture]:
-    """Every ``*.yaml`` gesture in a folder, keyed by id and ordered by class index."""
+def load_gestures(
+    directory: Path | str = GESTURES_DIR, *, allow_infeasible: bool = False
+) -> dict[str, Gesture]:
+    """Every ``*.yaml`` gesture in a folder, keyed by id and ordered by class index.
+
+    Two files with the same class index or the same label are refused, naming both: the label
+    names the clips and the index numbers the class, so each must be a message's own.
+    """
     directory = Path(directory)
     paths = sorted(directory.glob("*.yaml"))
     if not paths:
         raise ConfigError(directory, "", f"no gesture files (*.yaml) found; {DATA_FOLDERS_HINT}")
-    gestures = [load_gesture(p) for p in paths]
+    gestures = [load_gesture(p, allow_infeasible=allow_infeasible) for p in paths]
     gestures.sort(key=lambda g: (g.index, g.id))
-    seen: dict[int, Gesture] = {}
+    by_index: dict[int, Gesture] = {}
+    by_label: dict[str, Gesture] = {}
     for g in gestures:
-        if g.index in seen:
-            other = seen[g.index]
-            raise ConfigError(
-                g.path,
-                "index",
-                f"index {g.index} is also that of '{other.id}' in {other.path}; every message "
-                f"needs an index of its own",
-            )
-        seen[g.index] = g
+        for key, seen, what in ((g.index, by_index, "index"), (g.label, by_label, "label")):
+            if key in seen:
+                other = seen[key]
+                field = "index" if what == "index" else "name"
+                raise ConfigError(
+                    g.path,
+                    field,
+                    f"{what} {key} is also that of '{other.id}' in {other.path}; every message "
+                    f"needs {'an index' if what == 'index' else 'a label'} of its own",
+                )
+            seen[key] = g
     return {g.id: g for g in gestures}
+
+
+def peak_body_rates_rad_s(segments: tuple[Segment, ...], samples: int = 33) -> np.ndarray:
+    """(n, 3) largest |body rate| (roll, pitch, yaw axes) each segment's setpoint asks for."""
+    schedule = Schedule(segments)
+    peaks = np.zeros((len(segments), 3))
+    for i, seg in enumerate(segments):
+        delta = np.asarray(seg.rotation_rad)
+        for tau in np.linspace(0.0, 1.0, samples):
+            s, v, _ = _profile(float(tau), seg.ramp)
+            roll, pitch, _ = schedule.euler_start_rad[i] + delta * s
+            rates = delta * v / seg.duration_s
+            body = rotations.euler_rates_to_body_rates(roll, pitch, *rates)
+            peaks[i] = np.maximum(peaks[i], np.abs(body))
+    return peaks
+
+
+def rate_problems(
+    gesture: Gesture, rate_limits_rad_s: tuple[float, float, float]
+) -> list[tuple[str, str]]:
+    """(field, message) for each segment whose fastest varied instance (shortest tempo, largest
+    amplitude) asks for a body rate above the autopilot's limit on some axis."""
+    fastest = Variation(time_scale=TEMPO_RANGE[0], amplitude=AMPLITUDE_RANGE[1])
+    segments = gesture.segments()
+    peaks = peak_body_rates_rad_s(vary(segments, fastest))
+    ratio = peaks / np.asarray(rate_limits_rad_s)
+    out, seen = [], set()
+    for i, field in enumerate(gesture.segment_fields()):
+        axis = int(np.argmax(ratio[i]))
+        if ratio[i, axis] <= 1.0 or field in seen:
+            continue
+        seen.add(field)
+        longer = segments[i].duration_s * ratio[i, axis]
+        out.append(
+            (
+                field,
+                f"asks for a {AXES[axis]} rate of up to {math.degrees(peaks[i, axis]):.0f} deg/s "
+                f"(its fastest varied instance), above the autopilot's limit of "
+                f"{math.degrees(rate_limits_rad_s[axis]):.0f} deg/s (attitude.rate_limit_rad_s "
+                f"in aqua_sim/sim/autopilot.yaml): it cannot be flown as written; give it a "
+                f"duration of at least {longer:.2f} s",
+            )
+        )
+    return out
 
 
 def resolve_gestures(ids: list[str] | None, available: dict[str, Gesture]) -> list[Gesture]:
@@ -205,8 +284,8 @@ class Variation:
     def draw(rng: np.random.Generator) -> Variation:
         """Tempo +-10 %, amplitude +-5 %, a few degrees and cm/s of start noise."""
         return Variation(
-            time_scale=float(rng.uniform(0.9, 1.1)),
-            amplitude=float(rng.uniform(0.95, 1.05)),
+            time_scale=float(rng.uniform(*TEMPO_RANGE)),
+            amplitude=float(rng.uniform(*AMPLITUDE_RANGE)),
             start_rpy_rad=tuple(float(v) for v in rng.normal(0.0, math.radians(2.0), 3)),
             start_lin_vel_m_s=tuple(float(v) for v in rng.normal(0.0, 0.02, 3)),
             start_ang_vel_rad_s=tuple(float(v) for v in rng.normal(0.0, 0.03, 3)),

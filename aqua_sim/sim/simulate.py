@@ -9,20 +9,28 @@ timestep). Hydrodynamic forces are recomputed before every physics step (dm_cont
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
-from pathlib import Path
 
 import mujoco
 import numpy as np
 
-from aqua_sim.config import check_fps, dataclass_from_fields, load_yaml
+from aqua_sim.config import check_fps
 from aqua_sim.sim import gestures as gestures_mod
 from aqua_sim.sim import hydro, robot, rotations
-from aqua_sim.sim.control import AttitudeController, AttitudeGains, DepthController, DepthGains
+from aqua_sim.sim.autopilot import AUTOPILOT_YAML, SimConfig, load_sim_config
+from aqua_sim.sim.control import AttitudeController, DepthController
 from aqua_sim.sim.gestures import Gesture, Schedule, Variation
-from aqua_sim.sim.thrust import Allocator, FlipperBank, FlipperParams
+from aqua_sim.sim.thrust import Allocator, FlipperBank
 from aqua_sim.sim.trajectory import SegmentRecord, Trajectory
+
+__all__ = [
+    "AUTOPILOT_YAML",
+    "AquaPhysics",
+    "Clocks",
+    "SimConfig",
+    "load_sim_config",
+    "simulate_gesture",
+]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,49 +54,6 @@ class Clocks:
         assert abs(clocks.substeps_per_control * clocks.physics_dt_s - control_dt) < 1e-12
         assert control_dt <= control_period_max_s + 1e-12
         return clocks
-
-
-AUTOPILOT_YAML = robot.AQUA_DIR / "autopilot.yaml"
-
-
-@dataclasses.dataclass(frozen=True)
-class SimConfig:
-    """Everything about the robot and its autopilot that is not the gesture or the water.
-
-    The values live in ``assets/aqua/autopilot.yaml``; see ``load_sim_config``.
-    """
-
-    control_period_max_s: float
-    net_buoyancy_n: float  # buoyancy minus weight after trim
-    # The flippers need time to turn their thrust around; the torque feedforward therefore uses
-    # the gesture's angular acceleration this far ahead (the schedule is known in advance).
-    feedforward_preview_s: float
-    attitude: AttitudeGains
-    depth: DepthGains
-    flippers: FlipperParams
-    physics_dt_max_s: float | None = None  # None: the MJCF timestep
-
-
-@functools.lru_cache(maxsize=8)
-def load_sim_config(path: Path | str = AUTOPILOT_YAML) -> SimConfig:
-    """Reads and validates an autopilot file; errors name the file and the field."""
-    f = load_yaml(path)
-    sections = {"attitude": AttitudeGains, "depth": DepthGains, "flippers": FlipperParams}
-    scalars = ("control_period_max_s", "net_buoyancy_n", "feedforward_preview_s")
-    f.check_keys((*scalars, *sections), required=(*scalars, *sections))
-    parts = {name: dataclass_from_fields(cls, f.sub(name)) for name, cls in sections.items()}
-    config = SimConfig(
-        control_period_max_s=f.number("control_period_max_s", positive=True, maximum=0.02),
-        net_buoyancy_n=f.number("net_buoyancy_n", minimum=-50.0, maximum=50.0),
-        feedforward_preview_s=f.number("feedforward_preview_s", minimum=0.0, maximum=0.5),
-        **parts,
-    )
-    for name, part in parts.items():
-        for field in dataclasses.fields(part):
-            value = getattr(part, field.name)
-            if min(value if isinstance(value, tuple) else (value,)) < 0.0:
-                raise f.error(f"{name}.{field.name}", "must not be negative")
-    return config
 
 
 class AquaPhysics:

@@ -24,7 +24,7 @@ import numpy as np
 
 @dataclasses.dataclass(frozen=True)
 class FlipperParams:
-    """Propulsion limits and gait of the six flippers; values in ``assets/aqua/autopilot.yaml``."""
+    """Propulsion limits and gait of the six flippers; values in ``aqua_sim/sim/autopilot.yaml``."""
 
     max_thrust_n: float  # per flipper
     max_amplitude_rad: float  # flapping amplitude at max thrust

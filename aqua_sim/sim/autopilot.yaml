@@ -1,5 +1,5 @@
-# Autopilot, propulsion and trim of the Aqua model: aqua_sim.simulate.load_sim_config() reads this
-# file into SimConfig. SI units, named in each key (rad, s, N, m); vectors are per body axis
+# Autopilot, propulsion and trim of the Aqua model: aqua_sim.sim.autopilot.load_sim_config() reads
+# this file into SimConfig. SI units, named in each key (rad, s, N, m); vectors are per body axis
 # (roll, pitch, yaw). Every key is required; unknown keys are refused.
 
 control_period_max_s: 0.02    # the real autopilot runs at 50 Hz; 60 Hz is used at 30 fps
@@ -7,7 +7,7 @@ net_buoyancy_n: 0.5           # buoyancy minus weight after trim: slightly posit
 feedforward_preview_s: 0.05   # torque feedforward uses the gesture's acceleration this far ahead,
                               # covering the time the flippers need to turn their thrust around
 
-attitude:                     # cascaded quaternion PID (aqua_sim/control.py)
+attitude:                     # cascaded quaternion PID (aqua_sim/sim/control.py)
   attitude_p_1_s: [8.0, 6.0, 6.0]       # body-rate setpoint per rad of attitude error
   rate_p_n_m_s: [1.6, 6.0, 6.0]         # torque per rad/s of rate error (~15 rad/s x inertia)
   rate_i_n_m: [2.0, 8.0, 8.0]           # torque per rad of integrated rate error
