@@ -32,6 +32,16 @@ from aqua_sim.config import ConfigError
 from aqua_sim.sim.hydro import WaterParams
 
 FILES = sorted(ENVIRONMENTS_DIR.glob("*.yaml"))
+#: The 25 waters aqua-sim ships; a user may add more files beside them.
+SHIPPED = (
+    "lake_gravel_shallows", "lake_green_mud", "lake_quarry_clear", "lake_reservoir_intake",
+    "lake_tannin_brown", "lake_weed_bed", "ocean_gravel_current", "ocean_harbour_silt",
+    "ocean_kelp_forest", "ocean_pipeline_survey", "ocean_rocky_coast", "ocean_sandy_shelf",
+    "ocean_turbid_estuary", "pool_concrete_test_tank", "pool_dive_well", "pool_night_lit",
+    "pool_olympic_lanes", "pool_outdoor_sunny", "pool_training_tank", "reef_bellairs_shallow",
+    "reef_coral_garden", "reef_open_blue", "reef_sand_channel", "reef_seagrass_meadow",
+    "reef_wall_dropoff",
+)  # fmt: skip
 
 
 @pytest.mark.parametrize("path", FILES, ids=[p.stem for p in FILES])
@@ -59,9 +69,10 @@ def test_named_condition_lies_inside_its_family_prior(path: Path):
 
 
 def test_shipped_set_covers_the_dataset():
-    conditions = load_conditions()
-    assert list(conditions) == sorted(conditions)
-    assert len(conditions) == 25
+    loaded = load_conditions()
+    assert list(loaded) == sorted(loaded)
+    assert len(SHIPPED) == 25 and set(SHIPPED) <= set(loaded)  # extra waters are welcome
+    conditions = {cid: loaded[cid] for cid in SHIPPED}
     families = collections.Counter(c.family for c in conditions.values())
     assert set(families) == set(FAMILIES)
     test = [c for c in conditions.values() if c.split == "test"]

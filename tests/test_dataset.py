@@ -23,6 +23,7 @@ from aqua_sim.dataset import files
 from aqua_sim.dataset import format as fmt
 from aqua_sim.dataset.pool import Task, run_tasks
 from aqua_sim.io import atomic_open, write_text
+from aqua_sim.sim.gestures import load_gestures
 
 pytestmark = pytest.mark.slow
 
@@ -363,15 +364,16 @@ def test_tiny_dataset_round_trips(reference):
     from aqua_sim.dataset import video
     from aqua_sim.dataset.tools import validate_dataset
 
+    num_classes = len(load_gestures())  # the 15 messages, and any file a user added
     info = json.loads((reference / "dataset.json").read_text())
-    assert info["num_classes"] == 15 and len(info["classes"]) == 15
+    assert info["num_classes"] == num_classes and len(info["classes"]) == num_classes
     assert (info["width"], info["height"], info["fps"]) == (64, 48, 15.0)
     assert info["splits"]["train"]["clips"] == 2 and info["splits"]["test"]["clips"] == 2
     assert info["master_seed"] == 3 and info["config"]["layers"] == ["depth", "mask"]
     train_id, test_id = _tiny_conditions()
     assert set(info["config"]["conditions"]) == {train_id, test_id}
     classes = (reference / "classInd.txt").read_text().splitlines()
-    assert classes[0] == "1 BATTERY_LOW" and len(classes) == 15
+    assert classes[0] == "1 BATTERY_LOW" and len(classes) == num_classes
     for split, condition in (("train", train_id), ("test", test_id)):
         records = [
             json.loads(line)
@@ -698,7 +700,7 @@ def test_export_to_frame_folders(reference, tmp_path):
     assert (dest / "settings" / "rrcomm" / "val_rgb_split1.txt").read_text().splitlines() == val
     for line in train + val:
         clip, count, label = line.split()
-        assert int(count) == TINY_FRAMES and 0 <= int(label) < 15
+        assert int(count) == TINY_FRAMES and 0 <= int(label) < len(load_gestures())
         jpgs = sorted((dest / "rrcomm_frames" / clip).iterdir())
         assert [p.name for p in jpgs] == [f"img_{i:05d}.jpg" for i in range(1, TINY_FRAMES + 1)]
         assert cv2.imread(str(jpgs[0])).shape == (48, 64, 3)

@@ -32,10 +32,13 @@ PAPER_DURATIONS_S = {
 }
 
 
+PAPER_FILES = [GESTURES_DIR / f"{g}.yaml" for g in sorted(PAPER_DURATIONS_S)]
+
+
 def test_the_fifteen_messages_are_there():
     gestures = load_gestures()
-    assert set(gestures) == set(PAPER_DURATIONS_S)
-    assert [g.index for g in gestures.values()] == list(range(1, 16))
+    assert set(PAPER_DURATIONS_S) <= set(gestures)  # a 16th message file is welcome
+    assert sorted(gestures[g].index for g in PAPER_DURATIONS_S) == list(range(1, 16))
     assert gestures["u_turn"].label == "U_TURN"
     assert gestures["battery_low"].label == "BATTERY_LOW"
 
@@ -53,7 +56,7 @@ def nominal_flights():
     return fly
 
 
-@pytest.mark.parametrize("path", GESTURE_FILES, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", PAPER_FILES, ids=lambda p: p.stem)
 def test_nominal_duration_matches_paper(path):
     g = load_gesture(path)
     assert g.paper_duration_s == PAPER_DURATIONS_S[g.id]
@@ -67,7 +70,9 @@ def test_every_segment_ends_on_its_target_attitude(path, nominal_flights):
     for record in traj.segments:
         error = math.degrees(record.orientation_error_rad)
         assert error < TOLERANCE_DEG, f"{g.id} segment {record.index}: {error:.2f} deg off"
-    assert abs(traj.duration_s - PAPER_DURATIONS_S[g.id]) <= 0.05 * PAPER_DURATIONS_S[g.id]
+    paper = PAPER_DURATIONS_S.get(g.id, g.paper_duration_s)
+    if paper is not None:
+        assert abs(traj.duration_s - paper) <= 0.05 * paper
     assert np.isfinite(traj.qpos).all() and np.isfinite(traj.body_rate_rad_s).all()
     assert traj.info["warnings"] == 0
 

@@ -241,7 +241,8 @@ def test_cli_evaluate_writes_the_report(checkpoint, dataset_root, tmp_path, caps
         assert c["windows"] == 2 and c["inference_time_s"] > 0  # 30 frames, 16-frame windows
     confusion = json.loads((out / name / "confusion.json").read_text())
     matrix = np.array(confusion["matrix"])
-    assert matrix.shape == (15, 15) and matrix.sum() == 6
+    num_classes = len(rdata.open_dataset(dataset_root).classes)  # 15, or more with added files
+    assert matrix.shape == (num_classes, num_classes) and matrix.sum() == 6
     assert all(
         matrix[rdata.open_dataset(dataset_root).classes.index(lb)].sum() == 2 for lb in TINY_LABELS
     )
@@ -268,7 +269,7 @@ def test_cli_evaluate_writes_the_report(checkpoint, dataset_root, tmp_path, caps
     image = matplotlib.image.imread(out / name / "confusion.png")
     assert image.ndim == 3 and image.shape[0] > 300
     table = (out / "table.md").read_text().splitlines()
-    assert len(table) == 2 + 15 + 1  # header, rule, 15 messages, overall
+    assert len(table) == 2 + num_classes + 1  # header, rule, a row per message, overall
     assert table[-1].startswith("| **Overall** |")
     assert not list(out.rglob(".*.tmp"))  # every report file was renamed into place
 
