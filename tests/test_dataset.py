@@ -398,6 +398,16 @@ def test_tiny_dataset_round_trips(reference):
             np.testing.assert_allclose(np.linalg.norm(truth["quat"], axis=1), 1.0, atol=1e-6)
             assert truth["camera_pos"].shape == (TINY_FRAMES, 3)
             assert truth["camera_quat"].shape == (TINY_FRAMES, 4)
+            # Flown as written and seen: the record says so, the ground truth per frame.
+            assert r["flight"]["flown_as_written"] and r["flight"]["worst_error_deg"] < 5.0
+            assert r["flight"]["nominal_duration_s"] > r["duration_s"]  # a truncated clip
+            visible = truth["robot_visible"]
+            assert visible.dtype == bool and visible.shape == (TINY_FRAMES,)
+            assert r["visible_frames"] == pytest.approx(visible.mean(), abs=1e-4)
+            assert r["visible_frames"] >= 0.95 and r["camera_distance_m"] >= 1.0
+            assert 0.0 < r["camera_distance_scale"] <= 1.0
+            contrast = truth["robot_contrast_levels"][visible]
+            assert (contrast >= 8.0).all() and (truth["robot_visible_share"][visible] >= 0.5).all()
             boxes = truth["bbox_xyxy"]
             assert boxes.shape == (TINY_FRAMES, 4) and np.isfinite(boxes).all(axis=1).any()
             seen = boxes[np.isfinite(boxes).all(axis=1)]
@@ -596,7 +606,16 @@ def test_robot_colour_per_clip_changes_the_pixels_only(tmp_path):
     a, b = _tree(plain), _tree(drawn)
     for k in (0, 1):
         name = f"YES__{condition.id}__{k:02d}"
-        assert a[f"ground_truth/{name}.npz"] == b[f"ground_truth/{name}.npz"]
+        # Motion and camera are the same; how visible the robot is depends on its colour.
+        truth_a, truth_b = (
+            np.load(plain / "ground_truth" / f"{name}.npz"),
+            np.load(drawn / "ground_truth" / f"{name}.npz"),
+        )
+        assert set(truth_a.files) == set(truth_b.files)
+        for key in truth_a.files:
+            if not key.startswith("robot_"):
+                assert np.array_equal(truth_a[key], truth_b[key]), key
+        assert (a[f"ground_truth/{name}.npz"] == b[f"ground_truth/{name}.npz"]) == (k == 0)
         videos = [p for p in a if p.endswith(f"/{name}.mp4")]
         assert len(videos) == 1
         assert (a[videos[0]] == b[videos[0]]) == (k == 0)

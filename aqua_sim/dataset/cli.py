@@ -91,6 +91,16 @@ def _layers(text: str) -> list[str]:
     return items
 
 
+def _share(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"{value:g} must be a share from 0 to 1")
+    return value
+
+
 def _cores() -> int:
     try:
         return max(1, len(os.sched_getaffinity(0)))
@@ -195,6 +205,16 @@ def add_generate_arguments(p: argparse.ArgumentParser) -> None:
         "speaker performing 2-6 messages (drawn from --gestures) and the listener robot in "
         "front of the camera answering; viewpoints head-on, side and from above in turn "
         "(docs/dataset.md); not with --instances, --layers or --robot-colour per-clip",
+    )
+    p.add_argument(
+        "--min-visibility",
+        type=_share,
+        default=0.95,
+        metavar="SHARE",
+        help="share of every clip's frames in which the robot must be visible (contrast >= 8 "
+        "levels against its surround, see docs/rendering.md); in murky water the listener "
+        "closes in until it is, and a clip still short of it is reported as failed, not "
+        "written (default 0.95; 0 turns the rule off and keeps the drawn distances)",
     )
     p.add_argument(
         "--allow-infeasible",
@@ -307,6 +327,7 @@ def run_generate(args: argparse.Namespace) -> int:
             engine=args.engine,
             ray_address=args.ray_address,
             allow_infeasible=args.allow_infeasible,
+            min_visibility=args.min_visibility,
         )
     except (DatasetError, ConfigError) as exc:
         return _error("generate", str(exc))
@@ -420,6 +441,7 @@ def run_preview(args: argparse.Namespace) -> int:
     from aqua_sim.config import ConfigError
     from aqua_sim.dataset.format import DatasetError
     from aqua_sim.dataset.tools import preview_clip
+    from aqua_sim.render.visibility import RobotNotVisible
     from aqua_sim.sim.flight import GestureNotFlown
 
     try:
@@ -433,7 +455,7 @@ def run_preview(args: argparse.Namespace) -> int:
             fps=args.fps,
             robot_colour=args.robot_colour,
         )
-    except (DatasetError, ConfigError, GestureNotFlown) as exc:
+    except (DatasetError, ConfigError, GestureNotFlown, RobotNotVisible) as exc:
         return _error("preview", str(exc))
     for kind, path in paths.items():
         print(f"{kind:13s} {path}")

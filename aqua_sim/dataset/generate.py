@@ -33,6 +33,7 @@ from aqua_sim.dataset import format as fmt
 from aqua_sim.dataset.format import DatasetError
 from aqua_sim.dataset.plan import (
     DEFAULT_FPS,
+    DEFAULT_MIN_VISIBILITY,
     DEFAULT_SIZE,
     MAX_INSTANCES,
     MAX_RANDOM_CONDITIONS,
@@ -84,6 +85,7 @@ class _Request:
     engine: str
     ray_address: str | None
     allow_infeasible: bool
+    min_visibility: float
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,6 +117,7 @@ def generate_dataset(
     engine: str = "local",
     ray_address: str | None = None,
     allow_infeasible: bool = False,
+    min_visibility: float = DEFAULT_MIN_VISIBILITY,
     progress: bool = True,
 ) -> GenerationReport:
     """Render the dataset into ``out_dir``, resuming (or extending) what an earlier run made.
@@ -126,7 +129,9 @@ def generate_dataset(
     ``ray_address``: ``"auto"``, ``"HOST:PORT"``, or None for ``RAY_ADDRESS`` or else a Ray
     started here); the dataset is the same. A clip whose gesture was not flown as written
     (``sim.flight``) is a failed clip, unless ``allow_infeasible`` (for experiments: it is then
-    labelled, and its record's ``flight`` says how far off it was). Raises
+    labelled, and its record's ``flight`` says how far off it was). The listener closes in
+    until the robot is visible in ``min_visibility`` of each clip's frames; a clip still short
+    of it is a failed clip (0 turns the rule off). Raises
     :class:`DatasetError` for bad arguments or a refused ``out_dir``; clip failures do not
     raise, they are in the report. Local workers are started with ``spawn``, which re-imports
     the calling script: call this under ``if __name__ == "__main__":`` in a script.
@@ -146,6 +151,7 @@ def generate_dataset(
         engine=engine,
         ray_address=ray_address,
         allow_infeasible=allow_infeasible,
+        min_visibility=min_visibility,
     )
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
@@ -185,6 +191,11 @@ def _check_arguments(**kw) -> _Request:
     max_duration_s = kw["max_duration_s"]
     if max_duration_s is not None and not (math.isfinite(max_duration_s) and max_duration_s > 0):
         raise DatasetError(f"max_duration_s={max_duration_s} must be a positive number of seconds")
+    min_visibility = kw["min_visibility"]
+    ok = isinstance(min_visibility, (int, float)) and not isinstance(min_visibility, bool)
+    if not (ok and 0.0 <= min_visibility <= 1.0):
+        raise DatasetError(f"min_visibility={min_visibility!r} must be a share from 0 to 1")
+    min_visibility = float(min_visibility)
     engine = kw["engine"]
     if engine not in ENGINES:
         raise DatasetError(f"engine {engine!r}: valid choices are {', '.join(ENGINES)}")
@@ -210,6 +221,7 @@ def _check_arguments(**kw) -> _Request:
         engine=engine,
         ray_address=kw["ray_address"],
         allow_infeasible=bool(kw["allow_infeasible"]),
+        min_visibility=min_visibility,
     )
 
 
@@ -238,10 +250,12 @@ def _plan(r: _Request) -> _Plan:
         max_duration_s=r.max_duration_s,
         robot_colour=r.robot_colour,
         allow_infeasible=r.allow_infeasible,
+        min_visibility=r.min_visibility,
     )
     settings = ClipSettings(
-        r.size[0], r.size[1], r.fps, r.layers, r.max_duration_s, r.allow_infeasible
-    )
+        r.size[0], r.size[1], r.fps, r.layers, r.max_duration_s, r.allow_infeasible,
+        r.min_visibility,
+    )  # fmt: skip
     return _Plan(
         all_gestures=all_gestures,
         conditions={c.id: c for c in chosen},

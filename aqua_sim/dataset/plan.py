@@ -24,6 +24,8 @@ from aqua_sim.dataset.format import FORMAT_VERSION, LAYERS, DatasetError
 
 DEFAULT_SIZE = (320, 256)  # width, height: the paper's input
 DEFAULT_FPS = 30.0
+#: Share of a clip's frames in which the robot must be visible (``--min-visibility``).
+DEFAULT_MIN_VISIBILITY = 0.95
 MAX_SIDE_PX = 4096
 MAX_INSTANCES = 1000
 MAX_RANDOM_CONDITIONS = 1000
@@ -263,6 +265,7 @@ def resolved_config(
     max_duration_s,
     robot_colour="condition",
     allow_infeasible=False,
+    min_visibility=DEFAULT_MIN_VISIBILITY,
 ) -> dict:
     """Everything that decides the dataset's bytes; a resumed run must match it exactly."""
     config = {
@@ -278,6 +281,9 @@ def resolved_config(
         "fps": fps,
         "layers": list(layers),
         "max_duration_s": max_duration_s,
+        # Always written: it sets the camera distance, and a dataset made before the rule
+        # existed (camera never closed in) must not be resumed under it.
+        "min_visibility": min_visibility,
         "video": {
             "encoder": video.CODEC,
             "pix_fmt": video.PIX_FMT,

@@ -33,6 +33,9 @@ _TRUTH_KEYS = (
     "camera_pos",
     "camera_quat",
     "bbox_xyxy",
+    "robot_contrast_levels",
+    "robot_visible_share",
+    "robot_visible",
 )
 
 

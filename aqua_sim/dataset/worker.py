@@ -21,7 +21,7 @@ import numpy as np
 
 from aqua_sim.dataset import faults, files, video
 from aqua_sim.dataset.faults import FAULT_ENV  # noqa: F401 - where the tests look for it
-from aqua_sim.dataset.plan import ClipJob, clip_generators, jsonable
+from aqua_sim.dataset.plan import DEFAULT_MIN_VISIBILITY, ClipJob, clip_generators, jsonable
 from aqua_sim.io import write_bytes
 
 # "writing" is the worker's serialization of the files plus the driver's atomic writes.
@@ -48,6 +48,8 @@ class ClipOutput:
     sim_warnings: int
     timings_s: dict
     flight: dict  # sim.flight.FlightCheck.to_record(): segment-end errors, duration
+    visible_frames: float  # share of frames in which the robot is visible (render.visibility)
+    camera: dict  # the listener's distance (m) and how much it closed in to see the speaker
 
 
 def truncate(traj, max_frames: int):
@@ -84,14 +86,18 @@ def render_clip(
     layers: bool = False,
     max_duration_s: float | None = None,
     allow_infeasible: bool = False,
+    min_visibility: float = DEFAULT_MIN_VISIBILITY,
 ) -> ClipOutput:
     """Simulate, render and encode one clip; its files come back as bytes (nothing is written).
 
     ``layers``: also give the depth and mask layers (the renderer must make them). A gesture
     that was not flown as written (``sim.flight``) raises ``GestureNotFlown`` before anything
-    is rendered, unless ``allow_infeasible``: the clip would carry a label it lacks.
+    is rendered, unless ``allow_infeasible``: the clip would carry a label it lacks. The
+    listener closes in until the robot is visible in ``min_visibility`` of the frames; a clip
+    that still falls short raises ``RobotNotVisible`` (0: no rule).
     """
     from aqua_sim.conditions import ROBOT_COLOURS
+    from aqua_sim.render.visibility import RobotNotVisible
     from aqua_sim.sim.flight import GestureNotFlown, check_flight
     from aqua_sim.sim.simulate import simulate_gesture
 
@@ -123,10 +129,11 @@ def render_clip(
 
     # 3. Render every frame and encode it; keep camera, box and the extra layers.
     camera_pos, camera_quat, boxes, depth, mask = [], [], [], [], []
+    contrast, share, visible = [], [], []
     before = dict(getattr(renderer, "stage_seconds", {}))
     t_render = time.perf_counter()
     with video.VideoEncoder(width=renderer.width, height=renderer.height, fps=fps) as writer:
-        for frame in renderer.render_clip(traj, rng=render_rng):
+        for frame in renderer.render_clip(traj, rng=render_rng, min_visibility=min_visibility):
             t_enc = time.perf_counter()
             writer.write(frame.rgb)
             timings["encoding"] += time.perf_counter() - t_enc
@@ -135,12 +142,24 @@ def render_clip(
             camera_pos.append(frame.camera_pos_m)
             camera_quat.append(frame.camera_quat)
             boxes.append(np.full(4, np.nan) if frame.bbox_xyxy is None else frame.bbox_xyxy)
+            contrast.append(frame.visibility.contrast_levels)
+            share.append(frame.visibility.visible_share)
+            visible.append(frame.visibility.visible)
             if layers:
                 depth.append(frame.depth_m)
                 mask.append(frame.mask)
         if writer.num_frames != traj.num_frames:
             raise RuntimeError(
                 f"renderer gave {writer.num_frames} frames for a trajectory of {traj.num_frames}"
+            )
+        path = renderer.last_path
+        if np.mean(visible) < min_visibility:
+            raise RobotNotVisible(
+                f"not labelled, the robot is visible in {np.mean(visible):.0%} of the frames "
+                f"(--min-visibility {min_visibility:g}) with the listener at "
+                f"{path.distance_m:.2f} m (closed in to {path.distance_scale:.2f} of the drawn "
+                "distance)",
+                float(np.mean(visible)),
             )
         t_enc = time.perf_counter()
         video_bytes = writer.close()
@@ -153,6 +172,9 @@ def render_clip(
         camera_pos=np.asarray(camera_pos, float),
         camera_quat=np.asarray(camera_quat, float),
         bbox_xyxy=np.asarray(boxes, float),
+        robot_contrast_levels=np.asarray(contrast, np.float32),
+        robot_visible_share=np.asarray(share, np.float32),
+        robot_visible=np.asarray(visible, bool),
     )
     truth_bytes = files.npz_bytes(truth)
     layers_bytes = None
@@ -177,6 +199,11 @@ def render_clip(
         sim_warnings=int(traj.info.get("warnings", 0)),
         timings_s=timings,
         flight=flight.to_record(),
+        visible_frames=float(np.mean(visible)),
+        camera={
+            "distance_m": round(path.distance_m, 4),
+            "distance_scale": round(path.distance_scale, 4),
+        },
     )
 
 
@@ -190,6 +217,7 @@ class ClipSettings:
     layers: tuple[str, ...]
     max_duration_s: float | None
     allow_infeasible: bool = False
+    min_visibility: float = DEFAULT_MIN_VISIBILITY
 
 
 def paths_for(out_dir: Path, job: ClipJob, layers: bool) -> tuple[Path, Path, Path | None]:
@@ -239,6 +267,9 @@ def clip_record(
         "ground_truth": f"../ground_truth/{job.clip_id}.npz",
         "sim_warnings": output.sim_warnings,
         "flight": output.flight,
+        "visible_frames": round(output.visible_frames, 4),
+        "camera_distance_m": output.camera["distance_m"],
+        "camera_distance_scale": output.camera["distance_scale"],
     }
     if settings.layers:
         record["layers"] = f"../layers/{job.clip_id}.npz"
@@ -276,6 +307,7 @@ class ClipHandler:
             layers=bool(s.layers),
             max_duration_s=s.max_duration_s,
             allow_infeasible=s.allow_infeasible,
+            min_visibility=s.min_visibility,
         )
         timings = dict(output.timings_s, setup=setup_s)
         return {

@@ -2,7 +2,9 @@
 
 The listener keeps station on a smoothed track of the speaker at a distance and viewpoint drawn
 from the condition's :class:`~aqua_sim.conditions.CameraSpec`, with slow drift, bob and aim
-jitter, and aims at a faster-smoothed track so that the speaker stays in frame.
+jitter, and aims at a faster-smoothed track so that the speaker stays in frame. In water too
+murky to see the speaker from there, the renderer asks for a ``distance_scale`` below 1: the
+listener closes in (never nearer than ``NEAREST_M``), as a diver or robot would.
 """
 
 from __future__ import annotations
@@ -62,12 +64,17 @@ _VIEWS = {
 }
 _AIM_TAU_S = 0.35  # the listener's gaze follows the speaker with this lag
 _STATION_TAU_S = 2.5  # and its station-keeping follows more slowly
+#: The closest the listener comes to see the speaker in murky water (m): the 0.8 m robot,
+#: flippers included, still fits a 38 deg field of view from the side.
+NEAREST_M = 1.0
+_FOLLOW_SLACK = 1.25  # and lets it get at most this much farther than its station distance
 
 
 @dataclasses.dataclass(frozen=True)
 class CameraPath:
     viewpoint: str
-    distance_m: float
+    distance_m: float  # station-keeping distance: the drawn one times the scale
+    distance_scale: float  # < 1 where the listener closed in to see the speaker
     pos_m: np.ndarray  # (N, 3) world
     rot: np.ndarray  # (N, 3, 3) camera to world, columns right, up, backward
     quat: np.ndarray  # (N, 4) (w, x, y, z) of ``rot``
@@ -81,14 +88,19 @@ def plan_camera(
     z_limits_m: tuple[float, float],
     rng: np.random.Generator,
     xy_limits_m: tuple[float, float] = (np.inf, np.inf),
+    distance_scale: float = 1.0,
 ) -> CameraPath:
     """Where the listener hovers and looks, every frame: at a distance and viewpoint drawn from
     ``cam``, station-keeping on a smoothed track of the speaker with slow drift and bob, and
     aiming at a faster-smoothed track so the speaker stays in frame. The camera stays within
-    ``z_limits_m`` (lowest, highest) and within +-``xy_limits_m`` (pool walls)."""
+    ``z_limits_m`` (lowest, highest) and within +-``xy_limits_m`` (pool walls). The drawn
+    distance is multiplied by ``distance_scale`` (at least ``NEAREST_M``); the random draws do
+    not depend on it, so a closer path of the same clip differs from it in distance only."""
     n = len(speaker_pos_m)
     t = np.arange(n) / fps
     distance = float(rng.uniform(*cam.distance_m))
+    if distance_scale != 1.0:
+        distance = max(NEAREST_M, distance * distance_scale)
     view = cam.viewpoints[int(rng.integers(len(cam.viewpoints)))]
     (az_lo, az_hi), (el_lo, el_hi) = _VIEWS[view]
     az = math.radians(rng.uniform(az_lo, az_hi)) * (1 if rng.random() < 0.5 else -1)
@@ -114,7 +126,12 @@ def plan_camera(
     # column (and inside pool walls).
     rel = pos - speaker_pos_m
     rng_m = np.linalg.norm(rel, axis=1, keepdims=True)
-    pos = speaker_pos_m + rel / rng_m * np.clip(rng_m, *CAMERA_DISTANCE_LIMITS_M)
+    # A listener that had to close in to see the speaker also keeps it from swimming off.
+    nearest = min(CAMERA_DISTANCE_LIMITS_M[0], 0.85 * distance)
+    farthest = CAMERA_DISTANCE_LIMITS_M[1]
+    if distance_scale < 1.0:
+        farthest = min(farthest, _FOLLOW_SLACK * distance)
+    pos = speaker_pos_m + rel / rng_m * np.clip(rng_m, nearest, farthest)
     pos[:, 2] = np.clip(pos[:, 2], lo, hi)
     pos[:, :2] = np.clip(pos[:, :2], -np.asarray(xy_limits_m), np.asarray(xy_limits_m))
     jitter = math.radians(cam.jitter_deg)
@@ -134,4 +151,4 @@ def plan_camera(
         )
         rot[k] = r @ wobble
         mujoco.mju_mat2Quat(quat[k], rot[k].ravel())
-    return CameraPath(view, distance, pos, rot, quat)
+    return CameraPath(view, distance, float(distance_scale), pos, rot, quat)

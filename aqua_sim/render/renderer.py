@@ -2,12 +2,15 @@
 camera, and applies the underwater image formation.
 
 Per frame: one GL pass gives RGB and depth together; the robot's box comes from projecting its
-geometry (checked against the depth buffer for occlusion); the segmentation mask costs a second,
-cheap robot-only pass and is made only when asked for.
+geometry (checked against the depth buffer for occlusion), and so do its silhouette and visible
+pixels, from which the robot's visibility in the final image is measured for every frame
+(``render.visibility``); the segmentation mask costs a second, robot-only GL pass and is made
+only when asked for.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import time
@@ -18,13 +21,31 @@ import numpy as np
 
 from aqua_sim.conditions import Condition
 from aqua_sim.render import gl
-from aqua_sim.render.camera import CameraPath, plan_camera
-from aqua_sim.render.optics import ImageFormation, MarineSnow, PinholeCamera, WaterOptics
+from aqua_sim.render.camera import NEAREST_M, CameraPath, plan_camera
+from aqua_sim.render.optics import (
+    ImageFormation,
+    MarineSnow,
+    PinholeCamera,
+    WaterOptics,
+    srgb_to_linear,
+)
 from aqua_sim.render.scene import ROBOT_GEOM_GROUP, ArenaScene, compose_scene
+from aqua_sim.render.visibility import (
+    CONTRAST_MIN_LEVELS,
+    FrameVisibility,
+    RobotSilhouette,
+    predicted_contrast_levels,
+    visible_range_m,
+)
 from aqua_sim.sim.robot import AQUA_XML
 from aqua_sim.sim.trajectory import Trajectory
 
 LAYERS = frozenset({"depth", "mask"})
+_PROBE_FRAMES = 8  # frames spread over a clip, made in full to see whether the robot shows
+_PROBE_MARGIN = 1.5  # a probe frame counts when its contrast clears the threshold by this much
+_CLOSE_IN = 0.8  # each failed probe brings the listener this much closer
+_MAX_PROBES = 8  # 0.8 ** 7 = 0.21: from 5 m to the nearest approach
+_CLEAR = 3.0  # no probes where the optics predict this many times the probe's contrast far out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -37,6 +58,7 @@ class RenderedFrame:
     camera_pos_m: np.ndarray  # (3,) world
     camera_quat: np.ndarray  # (4,) (w, x, y, z), camera frame x right, y up, looking along -z
     bbox_xyxy: np.ndarray  # (4,) robot box in pixels (x0, y0, x1, y1); NaN when not visible
+    visibility: FrameVisibility  # the robot's contrast against its surround in ``rgb``
 
 
 def _robot_qpos_map(model: mujoco.MjModel, prefix: str) -> tuple[np.ndarray, np.ndarray, int]:
@@ -124,6 +146,7 @@ class ClipRenderer:
         self._robot_geoms = self.scene.robot_geom_ids()
         self._box_geom, self._box_pts = _robot_points(m, self._robot_geoms)
         self.camera = PinholeCamera(width, height, math.radians(condition.camera.fovy_deg))
+        self._silhouette = RobotSilhouette(m, self._robot_geoms, self.camera)
         self.optics = WaterOptics.from_visibility(condition.visibility, condition.start_depth_m)
         extent = m.stat.extent
         near, far = m.vis.map.znear * extent, m.vis.map.zfar * extent
@@ -136,7 +159,9 @@ class ClipRenderer:
         self._raw = np.empty((height, width), np.float32)
         self._raw_robot = np.empty((height, width), np.float32)
         #: Seconds spent per stage since construction (benchmarks read these; no effect on output).
-        self.stage_seconds = dict.fromkeys(("gl", "mask", "box", "optics"), 0.0)
+        self.stage_seconds = dict.fromkeys(
+            ("gl", "mask", "box", "optics", "visibility", "probe"), 0.0
+        )
         #: The listener's path of the latest clip (viewpoint, distance, poses), for metadata.
         self.last_path: CameraPath | None = None
 
@@ -201,27 +226,17 @@ class ClipRenderer:
         hi = np.clip(uv.max(axis=0), 0, [self.width, self.height])
         return np.array([lo[0], lo[1], hi[0], hi[1]])
 
-    def render_clip(
-        self, traj: Trajectory, rng: np.random.Generator, *, companions=None
-    ) -> Iterator[RenderedFrame]:
-        """Replays ``traj`` (robot qpos per frame) and yields one frame per trajectory frame.
-
-        ``companions(camera_path)``, when given, returns the qpos per frame (robot-only layout,
-        ``[N, nq]``) of each extra robot by prefix, placed once the camera's path is known."""
-        if self._gl is None:
-            raise RuntimeError("render_clip() after close()")
-        if traj.qpos.ndim != 2 or traj.qpos.shape[1] != self._robot_nq:
-            raise ValueError(
-                f"trajectory qpos has shape {traj.qpos.shape}; expected (N, {self._robot_nq}), "
-                "the robot model's qpos"
-            )
-        cond = self.condition
-        path = plan_camera(
-            cond.camera, traj.pos_m, traj.quat, traj.fps, self.scene.camera_z_limits_m, rng,
-            self.scene.camera_xy_limits_m,
+    def _plan(self, traj: Trajectory, rng: np.random.Generator, distance_scale: float):
+        return plan_camera(
+            self.condition.camera, traj.pos_m, traj.quat, traj.fps,
+            self.scene.camera_z_limits_m, rng, self.scene.camera_xy_limits_m, distance_scale,
         )  # fmt: skip
-        self.last_path = path
-        extra = {} if companions is None else companions(path)
+
+    def _start_clip(self, traj: Trajectory, rng: np.random.Generator, distance_scale: float):
+        """The listener's path and the clip's image formation (snow, caustics, noise), drawn
+        from ``rng`` in that order."""
+        cond = self.condition
+        path = self._plan(traj, rng, distance_scale)
         snow = None
         if cond.visibility.marine_snow_per_m3 > 0:
             snow = MarineSnow(
@@ -234,22 +249,112 @@ class ClipRenderer:
             read_noise=cond.sensor.read_noise, shot_noise=cond.sensor.shot_noise,
             blur_px=cond.sensor.blur_px,
         )  # fmt: skip
+        return path, formation
+
+    def _draw(
+        self, traj: Trajectory, path: CameraPath, k: int, extra: dict | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """GL RGB (uint8, top row first) and metric depth of frame ``k``; ``extra``: the qpos
+        per frame of other robots, by prefix."""
         m, d = self.model, self.data
-        self._gl.make_current()
+        self._gl.make_current()  # another renderer may have drawn since the last frame
+        d.qpos[self._qpos_dst] = traj.qpos[k][self._qpos_src]
+        for prefix, qpos in (extra or {}).items():
+            src, dst = self._extra_qpos_maps[prefix]
+            d.qpos[dst] = qpos[k][src]
+        m.cam_pos[self._cam_id] = path.pos_m[k]
+        m.cam_quat[self._cam_id] = path.quat[k]
+        mujoco.mj_forward(m, d)
+        self._render(self._opt, self._rgb, self._raw)
+        return np.ascontiguousarray(self._rgb[::-1]), self._metric_depth(self._raw[::-1])
+
+    def _visible_scale(
+        self, traj: Trajectory, rng: np.random.Generator, share: float, companions=None
+    ) -> float:
+        """How much closer than drawn the listener must be for probe frames to show the robot.
+
+        A first guess comes from the optics (``visibility.visible_range_m``) with the robot's
+        radiance as the GL pass lights it in the first frame; where that predicts a contrast
+        far above the threshold even at the condition's farthest distance, that is all. Else a
+        few frames spread over the clip are made in full (optics, snow, noise) on copies of
+        ``rng`` and measured, and the listener closes in until ``share`` of them clear the
+        contrast threshold with a margin.
+        Copies of the generator leave the clip's own draws untouched: the clip made afterwards
+        at the chosen scale is the one that was probed.
+        """
+        lo, hi = self.condition.camera.distance_m
+        path = self._plan(traj, copy.deepcopy(rng), 1.0)
+        rgb, depth = self._draw(traj, path, 0, None if companions is None else companions(path))
+        pixels = self._silhouette.robot_pixels(self.data, path.pos_m[0], path.rot[0], depth)
+        scale = 1.0
+        target = _PROBE_MARGIN * CONTRAST_MIN_LEVELS
+        if pixels is not None and pixels[1].any():
+            crop, seen, _ = pixels
+            radiance = srgb_to_linear(rgb[crop][seen] / 255.0).mean(axis=0)
+            o = self.optics
+            reach = visible_range_m(
+                radiance, o.beta_d_per_m, o.beta_b_per_m, o.b_inf, target_levels=target,
+                longest_m=hi,
+            )  # fmt: skip
+            scale = min(1.0, reach / hi)
+            far = predicted_contrast_levels(hi, radiance, o.beta_d_per_m, o.beta_b_per_m, o.b_inf)
+            if far >= _CLEAR * target:  # clear water: the robot stands out even at the far end
+                return 1.0
+        frames = np.unique(np.linspace(0, traj.num_frames - 1, _PROBE_FRAMES).round().astype(int))
+        for _ in range(_MAX_PROBES):
+            probe_rng = copy.deepcopy(rng)
+            path, formation = self._start_clip(traj, probe_rng, scale)
+            extra = {} if companions is None else companions(path)
+            passed = 0
+            for k in frames:
+                rgb, depth = self._draw(traj, path, k, extra)
+                t = float(traj.t_s[k])
+                image = formation.apply(
+                    rgb, depth, path.pos_m[k], path.rot[k], t, probe_rng, self.far_m
+                )
+                v = self._silhouette.measure(self.data, path.pos_m[k], path.rot[k], depth, image)
+                passed += v.visible and v.contrast_levels >= target
+            if passed >= share * len(frames) or path.distance_m <= NEAREST_M:
+                break
+            scale *= _CLOSE_IN
+        return scale
+
+    def render_clip(
+        self,
+        traj: Trajectory,
+        rng: np.random.Generator,
+        *,
+        companions=None,
+        min_visibility: float = 0.0,
+    ) -> Iterator[RenderedFrame]:
+        """Replays ``traj`` (robot qpos per frame) and yields one frame per trajectory frame.
+
+        ``companions(camera_path)``, when given, returns the qpos per frame (robot-only layout,
+        ``[N, nq]``) of each extra robot by prefix, placed once the camera's path is known.
+        With ``min_visibility`` > 0 the listener first closes in as far as probe frames say it
+        must for the robot to be visible in that share of the frames (``_visible_scale``); the
+        frames' ``visibility`` says whether it was.
+        """
+        if self._gl is None:
+            raise RuntimeError("render_clip() after close()")
+        if traj.qpos.ndim != 2 or traj.qpos.shape[1] != self._robot_nq:
+            raise ValueError(
+                f"trajectory qpos has shape {traj.qpos.shape}; expected (N, {self._robot_nq}), "
+                "the robot model's qpos"
+            )
+        scale = 1.0
+        if min_visibility > 0.0:
+            t0 = time.perf_counter()
+            scale = self._visible_scale(traj, rng, min_visibility, companions)
+            self.stage_seconds["probe"] += time.perf_counter() - t0
+        path, formation = self._start_clip(traj, rng, scale)
+        self.last_path = path
+        extra = {} if companions is None else companions(path)
+        d = self.data
         clock = self.stage_seconds
         for k in range(traj.num_frames):
             t0 = time.perf_counter()
-            self._gl.make_current()  # another renderer may have drawn since the last frame
-            d.qpos[self._qpos_dst] = traj.qpos[k][self._qpos_src]
-            for prefix, qpos in extra.items():
-                src, dst = self._extra_qpos_maps[prefix]
-                d.qpos[dst] = qpos[k][src]
-            m.cam_pos[self._cam_id] = path.pos_m[k]
-            m.cam_quat[self._cam_id] = path.quat[k]
-            mujoco.mj_forward(m, d)
-            self._render(self._opt, self._rgb, self._raw)
-            rgb = np.ascontiguousarray(self._rgb[::-1])
-            depth = self._metric_depth(self._raw[::-1])
+            rgb, depth = self._draw(traj, path, k, extra)
             t1 = time.perf_counter()
             mask = None
             if "mask" in self.layers:
@@ -264,10 +369,13 @@ class ClipRenderer:
             t = float(traj.t_s[k])
             image = formation.apply(rgb, depth, path.pos_m[k], path.rot[k], t, rng, self.far_m)
             t4 = time.perf_counter()
+            visibility = self._silhouette.measure(d, path.pos_m[k], path.rot[k], depth, image)
+            t5 = time.perf_counter()
             clock["gl"] += t1 - t0
             clock["mask"] += t2 - t1
             clock["box"] += t3 - t2
             clock["optics"] += t4 - t3
+            clock["visibility"] += t5 - t4
             yield RenderedFrame(
                 index=k,
                 t_s=t,
@@ -277,4 +385,5 @@ class ClipRenderer:
                 camera_pos_m=path.pos_m[k].copy(),
                 camera_quat=path.quat[k].copy(),
                 bbox_xyxy=box,
+                visibility=visibility,
             )
