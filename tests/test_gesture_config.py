@@ -89,7 +89,7 @@ def test_autopilot_file_is_validated(tmp_path):
     assert config.control_period_max_s <= 0.02 and config.attitude.torque_limit_n_m[1] > 0
     text = AUTOPILOT_YAML.read_text()
     edits = {
-        "attitude.rate_p_n_m_s": ("rate_p_n_m_s: [1.6, 6.0, 6.0]", "rate_p_n_m_s: [1, 2]"),
+        "attitude.rate_p_n_m_s": ("rate_p_n_m_s: [2.4, 12.0, 8.0]", "rate_p_n_m_s: [1, 2]"),
         "flippers.wobble": ("max_thrust_n:", "wobble: 1\n  max_thrust_n:"),
         "depth.p_n_m": ("p_n_m: 40.0", "p_n_m: -40.0"),
         "control_period_max_s": ("control_period_max_s: 0.02", "control_period_max_s: 0.05"),

@@ -5,7 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from aqua_sim import GESTURES_DIR
+from aqua_sim import ENVIRONMENTS_DIR, GESTURES_DIR
+from aqua_sim.conditions import load_condition
+from aqua_sim.sim.flight import check_flight
 from aqua_sim.sim.gestures import load_gesture, load_gestures
 from aqua_sim.sim.simulate import simulate_gesture
 
@@ -140,3 +142,25 @@ def test_trajectory_is_sampled_at_the_frame_rate():
     assert np.allclose(np.linalg.norm(traj.quat, axis=1), 1.0)
     for key, value in traj.ground_truth().items():
         assert len(value) == traj.num_frames, key
+
+
+WATER_FILES = sorted(ENVIRONMENTS_DIR.glob("*.yaml"))
+
+
+@pytest.mark.parametrize(
+    "index, path", list(enumerate(WATER_FILES)), ids=lambda v: getattr(v, "stem", "")
+)
+def test_every_gesture_flies_stably_in_every_shipped_water(index, path):
+    """Each water with a gesture of its own (the 15 in turn, so every gesture and every water
+    is flown), a varied instance: the added-mass and drag terms stay stable at the step."""
+    condition = load_condition(path)
+    gestures = list(load_gestures().values())
+    g = gestures[index % len(gestures)]
+    traj = simulate_gesture(
+        g, rng=np.random.default_rng(index), water=condition.water, fps=10.0,
+        start_pos_m=condition.start_pos_m,
+    )  # fmt: skip
+    assert np.isfinite(traj.qpos).all() and traj.info["warnings"] == 0
+    assert np.abs(traj.lin_vel_m_s).max() < 2.0 and np.abs(traj.body_rate_rad_s).max() < 12.0
+    check = check_flight(g, traj)
+    assert check.ok, check.message()

@@ -36,7 +36,8 @@ class SimConfig:
     depth: DepthGains
     flippers: FlipperParams
     physics_dt_max_s: float | None = None  # None: the MJCF timestep
-    added_mass: bool = True  # hull added mass and inertia (sim/added_mass.py); off for comparison
+    # Multiplies the hull's added mass and inertia (sim/added_mass.py); 0 turns them off.
+    added_mass_scale: float = 1.0
 
 
 @functools.lru_cache(maxsize=8)

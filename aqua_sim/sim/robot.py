@@ -15,6 +15,7 @@ import numpy as np
 import trimesh
 
 from aqua_sim import ASSETS_DIR
+from aqua_sim.sim.added_mass import AddedMass, ellipsoid_added_mass, equivalent_ellipsoid
 from aqua_sim.sim.hydro import GRAVITY_M_S2, DragParams, WaterParams
 
 AQUA_DIR = ASSETS_DIR / "aqua"
@@ -49,6 +50,7 @@ class Hydrostatics:
     centroid_body_m: np.ndarray  # (3,) volume centroid in the hull frame
     hull_height_m: float
     hull_extents_m: np.ndarray  # (3,) bounding box of the hull mesh
+    hull_volume_m3: float  # the hull envelope alone (the body that carries added mass)
 
 
 def _mesh_path(spec: mujoco.MjSpec, mesh_name: str) -> Path:
@@ -60,12 +62,12 @@ def hydrostatics() -> Hydrostatics:
     """Volume and centroid of the displaced water, computed with trimesh from the meshes."""
     spec = mujoco.MjSpec.from_file(str(AQUA_XML))
     volumes, centroids = [], []
-    hull_mesh = None
+    hull_mesh, hull_volume = None, 0.0
     for geom in spec.geoms:
         if geom.type == mujoco.mjtGeom.mjGEOM_MESH:
             mesh = trimesh.load_mesh(_mesh_path(spec, geom.meshname))
             if geom.name == "hull_shell":
-                hull_mesh = mesh
+                hull_mesh, hull_volume = mesh, float(mesh.volume)
             offset = np.array(geom.pos, float)
             parent = geom.parent
             if parent.name != HULL_BODY:  # flippers: body offset from the hull, home pose
@@ -85,6 +87,7 @@ def hydrostatics() -> Hydrostatics:
         centroid_body_m=centroid,
         hull_height_m=float(hull_mesh.extents[2]),
         hull_extents_m=np.asarray(hull_mesh.extents, float),
+        hull_volume_m3=hull_volume,
     )
 
 
@@ -157,6 +160,14 @@ def hull_drag_params() -> DragParams:
         ang_quad_n_m_s2=tuple(float(q) for q in ang_quad),
         ang_lin_n_m_s=HULL_ANGULAR_LINEAR_DRAG_N_M_S,
     )
+
+
+def hull_added_mass(density_kg_m3: float) -> AddedMass:
+    """Added mass and inertia of the hull in water of this density: Lamb's ellipsoid with the
+    hull envelope's proportions and volume (assets/aqua/README.md derives the numbers)."""
+    hs = hydrostatics()
+    axes = equivalent_ellipsoid(hs.hull_extents_m, hs.hull_volume_m3)
+    return ellipsoid_added_mass(axes, density_kg_m3)
 
 
 def load_model(xml_path: Path | str = AQUA_XML) -> mujoco.MjModel:
