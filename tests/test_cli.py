@@ -42,6 +42,8 @@ def test_generate_py_without_a_subcommand_is_generate():
         "--size",
         "--fps",
         "--layers",
+        "--min-visibility",
+        "--allow-infeasible",
         "--overwrite",
         "--engine",
         "--ray-address",
@@ -74,6 +76,8 @@ def test_generate_py_routes_subcommands():
         (["--seed", "x"], "argument --seed: 'x' is not an integer"),
         (["--layers", "depth,normals"], "unknown layer(s) normals; valid: depth, mask"),
         (["--gestures", ","], "expected a comma-separated list"),
+        (["--min-visibility", "1.5"], "argument --min-visibility: 1.5 must be a share from 0 to 1"),
+        (["--min-visibility", "most"], "'most' is not a number"),
         (["--bogus"], "unrecognized arguments: --bogus"),
     ],
 )

@@ -197,6 +197,8 @@ def add_generate_arguments(p: argparse.ArgumentParser) -> None:
         "mask (robot segmentation, packed bits)",
     )
     _add_robot_colour(p)
+    from aqua_sim.dataset.plan import DEFAULT_MIN_VISIBILITY
+
     p.add_argument(
         "--conversations",
         type=_int_in(1, 1000),
@@ -209,12 +211,12 @@ def add_generate_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--min-visibility",
         type=_share,
-        default=0.95,
+        default=DEFAULT_MIN_VISIBILITY,
         metavar="SHARE",
         help="share of every clip's frames in which the robot must be visible (contrast >= 8 "
         "levels against its surround, see docs/rendering.md); in murky water the listener "
         "closes in until it is, and a clip still short of it is reported as failed, not "
-        "written (default 0.95; 0 turns the rule off and keeps the drawn distances)",
+        "written (default %(default)g; 0 turns the rule off and keeps the drawn distances)",
     )
     p.add_argument(
         "--allow-infeasible",
@@ -234,6 +236,8 @@ def add_generate_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from aqua_sim.dataset.plan import DEFAULT_MIN_VISIBILITY
+
     p = sub.add_parser(
         "generate",
         help="render the labelled gesture dataset (default: every message in every "
@@ -266,6 +270,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--fps", type=_fps, default=30.0, help="frames per second (default 30)")
     _add_robot_colour(p)
+    p.add_argument(
+        "--min-visibility",
+        type=_share,
+        default=DEFAULT_MIN_VISIBILITY,
+        metavar="SHARE",
+        help="as for generate (default %(default)g)",
+    )
     p.set_defaults(handler=run_preview)
 
     p = sub.add_parser(
@@ -454,6 +465,7 @@ def run_preview(args: argparse.Namespace) -> int:
             size=args.size,
             fps=args.fps,
             robot_colour=args.robot_colour,
+            min_visibility=args.min_visibility,
         )
     except (DatasetError, ConfigError, GestureNotFlown, RobotNotVisible) as exc:
         return _error("preview", str(exc))

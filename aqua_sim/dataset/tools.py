@@ -21,6 +21,7 @@ import numpy as np
 from aqua_sim.dataset import card, files, video
 from aqua_sim.dataset import format as fmt
 from aqua_sim.dataset.format import DatasetError
+from aqua_sim.dataset.plan import DEFAULT_MIN_VISIBILITY
 from aqua_sim.io import atomic_open, write_bytes, write_text
 
 _TRUTH_KEYS = (
@@ -367,6 +368,7 @@ def preview_clip(
     size=(320, 256),
     fps: float = 30.0,
     robot_colour: str = "condition",
+    min_visibility: float = DEFAULT_MIN_VISIBILITY,
 ) -> dict[str, Path]:
     """Render one clip exactly as ``generate`` would (same seeds) and its contact sheet."""
     from aqua_sim.dataset.plan import check_int, check_size, plan_jobs, resolve_inputs
@@ -397,7 +399,9 @@ def preview_clip(
         conditions[0], width=width, height=height, layers=(), seed=job.scene_seed
     )
     try:
-        output = render_clip(job, gestures[0], conditions[0], renderer, fps=fps)
+        output = render_clip(
+            job, gestures[0], conditions[0], renderer, fps=fps, min_visibility=min_visibility
+        )
     finally:
         renderer.close()
     write_bytes(paths["ground_truth"], output.files.ground_truth)
