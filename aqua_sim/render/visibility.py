@@ -59,7 +59,7 @@ class RobotSilhouette:
     def __init__(self, model: mujoco.MjModel, geom_ids, camera: PinholeCamera):
         self.camera = camera
         self.ring_px = ring_width_px(camera.width, camera.height)
-        self.geoms, self.points = [], []  # per part: geom id, (n, 3) points in the geom frame
+        by_count: dict[int, list] = {}  # parts with as many points go through numpy together
         for g in geom_ids:
             if model.geom_type[g] != mujoco.mjtGeom.mjGEOM_MESH:
                 continue  # the leg stubs: 2 cm cylinders between hull and hips
@@ -72,8 +72,12 @@ class RobotSilhouette:
                 vert = lo + signs * (hi - lo)
             else:
                 vert = vert[:: max(1, num // 300)]
-            self.geoms.append(int(g))
-            self.points.append(vert)
+            by_count.setdefault(len(vert), []).append((int(g), vert))
+        #: (geom ids (k,), points (k, n, 3) in those geoms' frames), one entry per point count
+        self.groups = [
+            (np.array([g for g, _ in parts]), np.stack([v for _, v in parts]))
+            for parts in by_count.values()
+        ]
 
     def robot_pixels(self, data: mujoco.MjData, cam_pos, cam_rot, depth: np.ndarray):
         """The robot's crop (rows, cols slices, with room for the ring) and, in it, the pixels
@@ -81,18 +85,24 @@ class RobotSilhouette:
         the camera or not in frame. ``depth``: the GL pass's, m along the optical axis."""
         h, w = depth.shape
         f = self.camera.focal_px
-        uvs, near, far = [], np.inf, 0.0
-        for g, pts in zip(self.geoms, self.points, strict=True):
-            # Geom frame -> camera frame in one product; the camera looks along its -z.
-            rot = data.geom_xmat[g].reshape(3, 3).T @ cam_rot
-            cam = pts @ rot + (data.geom_xpos[g] - cam_pos) @ cam_rot
-            z = -cam[:, 2]
-            if z.min() <= 0.05:
-                return None
-            near, far = min(near, z.min()), max(far, z.max())
-            uvs.append(np.stack([0.5 * w + f * cam[:, 0] / z, 0.5 * h - f * cam[:, 1] / z], 1))
-        lo = np.floor(np.min([u.min(axis=0) for u in uvs], axis=0)).astype(int)
-        hi = np.ceil(np.max([u.max(axis=0) for u in uvs], axis=0)).astype(int)
+        groups, zs = [], []
+        for geoms, pts in self.groups:
+            # Geom frames -> camera frame in one product; the camera looks along its -z.
+            rot = np.swapaxes(data.geom_xmat[geoms].reshape(-1, 3, 3), 1, 2) @ cam_rot
+            cam = pts @ rot + ((data.geom_xpos[geoms] - cam_pos) @ cam_rot)[:, None, :]
+            z = -cam[..., 2]
+            zs.append(z.ravel())
+            with np.errstate(divide="ignore", invalid="ignore"):
+                groups.append(
+                    np.stack([0.5 * w + f * cam[..., 0] / z, 0.5 * h - f * cam[..., 1] / z], -1)
+                )
+        z = np.concatenate(zs)
+        near, far = z.min(), z.max()
+        if near <= 0.05:  # part of the robot at or behind the camera
+            return None
+        flat = np.concatenate([g.reshape(-1, 2) for g in groups])
+        lo, hi = np.floor(flat.min(axis=0)).astype(int), np.ceil(flat.max(axis=0)).astype(int)
+        uvs = [uv for g in groups for uv in g]
         pad = self.ring_px + _RING_GAP_PX + 1
         c0, r0 = max(lo[0] - pad, 0), max(lo[1] - pad, 0)
         c1, r1 = min(hi[0] + pad, w), min(hi[1] + pad, h)
