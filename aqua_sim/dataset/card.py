@@ -28,6 +28,14 @@ _VARIATION = [
     {"name": "start_lin_vel_m_s", **_FLOATS},
     {"name": "start_ang_vel_rad_s", **_FLOATS},
 ]
+_FLIGHT = [  # sim.flight.FlightCheck.to_record()
+    {"name": "worst_error_deg", "dtype": "float64"},
+    {"name": "worst_segment", "dtype": "int64"},
+    {"name": "duration_s", "dtype": "float64"},
+    {"name": "nominal_duration_s", "dtype": "float64"},
+    {"name": "duration_error_pct", "dtype": "float64"},
+    {"name": "flown_as_written", "dtype": "bool"},
+]
 _COLUMNS = (
     ("clip_id", "string"),
     ("label", None),  # the ClassLabel, filled in from the description
@@ -49,6 +57,10 @@ _COLUMNS = (
     ("truncated", "bool"),
     ("ground_truth", "string"),
     ("sim_warnings", "int64"),
+    ("flight", _FLIGHT),
+    ("visible_frames", "float64"),
+    ("camera_distance_m", "float64"),
+    ("camera_distance_scale", "float64"),
 )
 _CARD_HEADER = "---\n"
 
