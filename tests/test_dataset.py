@@ -23,6 +23,7 @@ from aqua_sim.dataset import files
 from aqua_sim.dataset import format as fmt
 from aqua_sim.dataset.pool import Task, run_tasks
 from aqua_sim.io import atomic_open, write_text
+from aqua_sim.sim.gestures import load_gestures
 
 pytestmark = pytest.mark.slow
 
@@ -363,15 +364,16 @@ def test_tiny_dataset_round_trips(reference):
     from aqua_sim.dataset import video
     from aqua_sim.dataset.tools import validate_dataset
 
+    num_classes = len(load_gestures())  # the 15 messages, and any file a user added
     info = json.loads((reference / "dataset.json").read_text())
-    assert info["num_classes"] == 15 and len(info["classes"]) == 15
+    assert info["num_classes"] == num_classes and len(info["classes"]) == num_classes
     assert (info["width"], info["height"], info["fps"]) == (64, 48, 15.0)
     assert info["splits"]["train"]["clips"] == 2 and info["splits"]["test"]["clips"] == 2
     assert info["master_seed"] == 3 and info["config"]["layers"] == ["depth", "mask"]
     train_id, test_id = _tiny_conditions()
     assert set(info["config"]["conditions"]) == {train_id, test_id}
     classes = (reference / "classInd.txt").read_text().splitlines()
-    assert classes[0] == "1 BATTERY_LOW" and len(classes) == 15
+    assert classes[0] == "1 BATTERY_LOW" and len(classes) == num_classes
     for split, condition in (("train", train_id), ("test", test_id)):
         records = [
             json.loads(line)
@@ -396,6 +398,16 @@ def test_tiny_dataset_round_trips(reference):
             np.testing.assert_allclose(np.linalg.norm(truth["quat"], axis=1), 1.0, atol=1e-6)
             assert truth["camera_pos"].shape == (TINY_FRAMES, 3)
             assert truth["camera_quat"].shape == (TINY_FRAMES, 4)
+            # Flown as written and seen: the record says so, the ground truth per frame.
+            assert r["flight"]["flown_as_written"] and r["flight"]["worst_error_deg"] < 5.0
+            assert r["flight"]["nominal_duration_s"] > r["duration_s"]  # a truncated clip
+            visible = truth["robot_visible"]
+            assert visible.dtype == bool and visible.shape == (TINY_FRAMES,)
+            assert r["visible_frames"] == pytest.approx(visible.mean(), abs=1e-4)
+            assert r["visible_frames"] >= 0.95 and r["camera_distance_m"] >= 1.0
+            assert 0.0 < r["camera_distance_scale"] <= 1.0
+            contrast = truth["robot_contrast_levels"][visible]
+            assert (contrast >= 8.0).all() and (truth["robot_visible_share"][visible] >= 0.5).all()
             boxes = truth["bbox_xyxy"]
             assert boxes.shape == (TINY_FRAMES, 4) and np.isfinite(boxes).all(axis=1).any()
             seen = boxes[np.isfinite(boxes).all(axis=1)]
@@ -594,7 +606,16 @@ def test_robot_colour_per_clip_changes_the_pixels_only(tmp_path):
     a, b = _tree(plain), _tree(drawn)
     for k in (0, 1):
         name = f"YES__{condition.id}__{k:02d}"
-        assert a[f"ground_truth/{name}.npz"] == b[f"ground_truth/{name}.npz"]
+        # Motion and camera are the same; how visible the robot is depends on its colour.
+        truth_a, truth_b = (
+            np.load(plain / "ground_truth" / f"{name}.npz"),
+            np.load(drawn / "ground_truth" / f"{name}.npz"),
+        )
+        assert set(truth_a.files) == set(truth_b.files)
+        for key in truth_a.files:
+            if not key.startswith("robot_"):
+                assert np.array_equal(truth_a[key], truth_b[key]), key
+        assert (a[f"ground_truth/{name}.npz"] == b[f"ground_truth/{name}.npz"]) == (k == 0)
         videos = [p for p in a if p.endswith(f"/{name}.mp4")]
         assert len(videos) == 1
         assert (a[videos[0]] == b[videos[0]]) == (k == 0)
@@ -698,7 +719,7 @@ def test_export_to_frame_folders(reference, tmp_path):
     assert (dest / "settings" / "rrcomm" / "val_rgb_split1.txt").read_text().splitlines() == val
     for line in train + val:
         clip, count, label = line.split()
-        assert int(count) == TINY_FRAMES and 0 <= int(label) < 15
+        assert int(count) == TINY_FRAMES and 0 <= int(label) < len(load_gestures())
         jpgs = sorted((dest / "rrcomm_frames" / clip).iterdir())
         assert [p.name for p in jpgs] == [f"img_{i:05d}.jpg" for i in range(1, TINY_FRAMES + 1)]
         assert cv2.imread(str(jpgs[0])).shape == (48, 64, 3)

@@ -5,7 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from aqua_sim import GESTURES_DIR
+from aqua_sim import ENVIRONMENTS_DIR, GESTURES_DIR
+from aqua_sim.conditions import load_condition
+from aqua_sim.sim.flight import check_flight
 from aqua_sim.sim.gestures import load_gesture, load_gestures
 from aqua_sim.sim.simulate import simulate_gesture
 
@@ -32,10 +34,13 @@ PAPER_DURATIONS_S = {
 }
 
 
+PAPER_FILES = [GESTURES_DIR / f"{g}.yaml" for g in sorted(PAPER_DURATIONS_S)]
+
+
 def test_the_fifteen_messages_are_there():
     gestures = load_gestures()
-    assert set(gestures) == set(PAPER_DURATIONS_S)
-    assert [g.index for g in gestures.values()] == list(range(1, 16))
+    assert set(PAPER_DURATIONS_S) <= set(gestures)  # a 16th message file is welcome
+    assert sorted(gestures[g].index for g in PAPER_DURATIONS_S) == list(range(1, 16))
     assert gestures["u_turn"].label == "U_TURN"
     assert gestures["battery_low"].label == "BATTERY_LOW"
 
@@ -53,7 +58,7 @@ def nominal_flights():
     return fly
 
 
-@pytest.mark.parametrize("path", GESTURE_FILES, ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", PAPER_FILES, ids=lambda p: p.stem)
 def test_nominal_duration_matches_paper(path):
     g = load_gesture(path)
     assert g.paper_duration_s == PAPER_DURATIONS_S[g.id]
@@ -67,7 +72,9 @@ def test_every_segment_ends_on_its_target_attitude(path, nominal_flights):
     for record in traj.segments:
         error = math.degrees(record.orientation_error_rad)
         assert error < TOLERANCE_DEG, f"{g.id} segment {record.index}: {error:.2f} deg off"
-    assert abs(traj.duration_s - PAPER_DURATIONS_S[g.id]) <= 0.05 * PAPER_DURATIONS_S[g.id]
+    paper = PAPER_DURATIONS_S.get(g.id, g.paper_duration_s)
+    if paper is not None:
+        assert abs(traj.duration_s - paper) <= 0.05 * paper
     assert np.isfinite(traj.qpos).all() and np.isfinite(traj.body_rate_rad_s).all()
     assert traj.info["warnings"] == 0
 
@@ -135,3 +142,25 @@ def test_trajectory_is_sampled_at_the_frame_rate():
     assert np.allclose(np.linalg.norm(traj.quat, axis=1), 1.0)
     for key, value in traj.ground_truth().items():
         assert len(value) == traj.num_frames, key
+
+
+WATER_FILES = sorted(ENVIRONMENTS_DIR.glob("*.yaml"))
+
+
+@pytest.mark.parametrize(
+    "index, path", list(enumerate(WATER_FILES)), ids=lambda v: getattr(v, "stem", "")
+)
+def test_every_gesture_flies_stably_in_every_shipped_water(index, path):
+    """Each water with a gesture of its own (the 15 in turn, so every gesture and every water
+    is flown), a varied instance: the added-mass and drag terms stay stable at the step."""
+    condition = load_condition(path)
+    gestures = list(load_gestures().values())
+    g = gestures[index % len(gestures)]
+    traj = simulate_gesture(
+        g, rng=np.random.default_rng(index), water=condition.water, fps=10.0,
+        start_pos_m=condition.start_pos_m,
+    )  # fmt: skip
+    assert np.isfinite(traj.qpos).all() and traj.info["warnings"] == 0
+    assert np.abs(traj.lin_vel_m_s).max() < 2.0 and np.abs(traj.body_rate_rad_s).max() < 12.0
+    check = check_flight(g, traj)
+    assert check.ok, check.message()

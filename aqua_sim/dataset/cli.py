@@ -91,6 +91,16 @@ def _layers(text: str) -> list[str]:
     return items
 
 
+def _share(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"{value:g} must be a share from 0 to 1")
+    return value
+
+
 def _cores() -> int:
     try:
         return max(1, len(os.sched_getaffinity(0)))
@@ -187,6 +197,8 @@ def add_generate_arguments(p: argparse.ArgumentParser) -> None:
         "mask (robot segmentation, packed bits)",
     )
     _add_robot_colour(p)
+    from aqua_sim.dataset.plan import DEFAULT_MIN_VISIBILITY
+
     p.add_argument(
         "--conversations",
         type=_int_in(1, 1000),
@@ -195,6 +207,24 @@ def add_generate_arguments(p: argparse.ArgumentParser) -> None:
         "speaker performing 2-6 messages (drawn from --gestures) and the listener robot in "
         "front of the camera answering; viewpoints head-on, side and from above in turn "
         "(docs/dataset.md); not with --instances, --layers or --robot-colour per-clip",
+    )
+    p.add_argument(
+        "--min-visibility",
+        type=_share,
+        default=DEFAULT_MIN_VISIBILITY,
+        metavar="SHARE",
+        help="share of every clip's frames in which the robot must be visible (contrast >= 8 "
+        "levels against its surround, see docs/rendering.md); in murky water the listener "
+        "closes in until it is, and a clip still short of it is reported as failed, not "
+        "written (default %(default)g; 0 turns the rule off and keeps the drawn distances)",
+    )
+    p.add_argument(
+        "--allow-infeasible",
+        action="store_true",
+        help="for experiments: load gestures that ask for more than the autopilot's rate "
+        "limits, and label clips whose gesture missed a segment target (by default such a "
+        "clip is not written but reported as failed, naming the file, the segment and the "
+        "commanded and achieved angles)",
     )
     p.add_argument(
         "--overwrite",
@@ -206,6 +236,8 @@ def add_generate_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
+    from aqua_sim.dataset.plan import DEFAULT_MIN_VISIBILITY
+
     p = sub.add_parser(
         "generate",
         help="render the labelled gesture dataset (default: every message in every "
@@ -238,6 +270,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--fps", type=_fps, default=30.0, help="frames per second (default 30)")
     _add_robot_colour(p)
+    p.add_argument(
+        "--min-visibility",
+        type=_share,
+        default=DEFAULT_MIN_VISIBILITY,
+        metavar="SHARE",
+        help="as for generate (default %(default)g)",
+    )
     p.set_defaults(handler=run_preview)
 
     p = sub.add_parser(
@@ -298,6 +337,8 @@ def run_generate(args: argparse.Namespace) -> int:
             robot_colour=args.robot_colour,
             engine=args.engine,
             ray_address=args.ray_address,
+            allow_infeasible=args.allow_infeasible,
+            min_visibility=args.min_visibility,
         )
     except (DatasetError, ConfigError) as exc:
         return _error("generate", str(exc))
@@ -411,6 +452,8 @@ def run_preview(args: argparse.Namespace) -> int:
     from aqua_sim.config import ConfigError
     from aqua_sim.dataset.format import DatasetError
     from aqua_sim.dataset.tools import preview_clip
+    from aqua_sim.render.visibility import RobotNotVisible
+    from aqua_sim.sim.flight import GestureNotFlown
 
     try:
         paths = preview_clip(
@@ -422,8 +465,9 @@ def run_preview(args: argparse.Namespace) -> int:
             size=args.size,
             fps=args.fps,
             robot_colour=args.robot_colour,
+            min_visibility=args.min_visibility,
         )
-    except (DatasetError, ConfigError) as exc:
+    except (DatasetError, ConfigError, GestureNotFlown, RobotNotVisible) as exc:
         return _error("preview", str(exc))
     for kind, path in paths.items():
         print(f"{kind:13s} {path}")

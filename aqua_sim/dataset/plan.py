@@ -24,6 +24,8 @@ from aqua_sim.dataset.format import FORMAT_VERSION, LAYERS, DatasetError
 
 DEFAULT_SIZE = (320, 256)  # width, height: the paper's input
 DEFAULT_FPS = 30.0
+#: Share of a clip's frames in which the robot must be visible (``--min-visibility``).
+DEFAULT_MIN_VISIBILITY = 0.95
 MAX_SIDE_PX = 4096
 MAX_INSTANCES = 1000
 MAX_RANDOM_CONDITIONS = 1000
@@ -192,12 +194,14 @@ def check_int(name: str, value, minimum: int, maximum: int) -> int:
     return int(value)
 
 
-def resolve_inputs(gestures, conditions, random_conditions: int, seed: int):
+def resolve_inputs(
+    gestures, conditions, random_conditions: int, seed: int, allow_infeasible: bool = False
+):
     """All messages (class list), and the messages and conditions selected for this run."""
     from aqua_sim.conditions import load_conditions, resolve_conditions, sample_conditions
     from aqua_sim.sim.gestures import load_gestures, resolve_gestures
 
-    all_gestures = load_gestures()
+    all_gestures = load_gestures(allow_infeasible=allow_infeasible)
     try:
         selected = resolve_gestures(gestures, all_gestures)
         chosen = resolve_conditions(conditions, load_conditions())
@@ -260,6 +264,8 @@ def resolved_config(
     layers,
     max_duration_s,
     robot_colour="condition",
+    allow_infeasible=False,
+    min_visibility=DEFAULT_MIN_VISIBILITY,
 ) -> dict:
     """Everything that decides the dataset's bytes; a resumed run must match it exactly."""
     config = {
@@ -275,6 +281,9 @@ def resolved_config(
         "fps": fps,
         "layers": list(layers),
         "max_duration_s": max_duration_s,
+        # Always written: it sets the camera distance, and a dataset made before the rule
+        # existed (camera never closed in) must not be resumed under it.
+        "min_visibility": min_visibility,
         "video": {
             "encoder": video.CODEC,
             "pix_fmt": video.PIX_FMT,
@@ -285,6 +294,8 @@ def resolved_config(
     # Only when not the default, so datasets made before the setting existed still resume.
     if robot_colour != "condition":
         config["robot_colour"] = robot_colour
+    if allow_infeasible:  # clips whose gesture missed a target are labelled too
+        config["allow_infeasible"] = True
     return config
 
 
