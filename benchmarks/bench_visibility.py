@@ -18,9 +18,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
 import time
-from pathlib import Path
 
 
 def main() -> int:
@@ -63,41 +61,36 @@ def main() -> int:
     )
     shares, failed = [], []
     start = time.perf_counter()
-    with tempfile.TemporaryDirectory() as tmp:
-        for i, water in enumerate(waters):
-            gesture = messages[i % len(messages)]
-            job = plan_jobs(
-                [gesture], [water], instances=1, seed=args.seed, num_classes=len(gestures)
-            )[0]
-            renderer = make_renderer(
-                water, width=width, height=height, layers=(), seed=job.scene_seed
+    for i, water in enumerate(waters):
+        gesture = messages[i % len(messages)]
+        jobs = plan_jobs([gesture], [water], instances=1, seed=args.seed, num_classes=len(gestures))
+        job = jobs[0]
+        renderer = make_renderer(water, width=width, height=height, layers=(), seed=job.scene_seed)
+        try:
+            out = render_clip(
+                job, gesture, water, renderer, fps=args.fps,
+                max_duration_s=args.max_duration_s, min_visibility=args.min_visibility,
+            )  # fmt: skip
+            share, distance, scale = (
+                out.visible_frames,
+                out.camera["distance_m"],
+                out.camera["distance_scale"],
             )
-            try:
-                out = render_clip(
-                    job, gesture, water, renderer, fps=args.fps,
-                    video_path=Path(tmp) / "clip.mp4", ground_truth_path=Path(tmp) / "gt.npz",
-                    max_duration_s=args.max_duration_s, min_visibility=args.min_visibility,
-                )  # fmt: skip
-                share, distance, scale = (
-                    out.visible_frames,
-                    out.camera["distance_m"],
-                    out.camera["distance_scale"],
-                )
-            except RobotNotVisible as exc:
-                path = renderer.last_path
-                share = exc.visible_frames
-                distance, scale = path.distance_m, path.distance_scale
-                failed.append(water.id)
-            finally:
-                renderer.close()
-            shares.append(share)
-            v = water.visibility
-            print(
-                f"{water.id:24s} {water.family:6s} {v.jerlov_type:>6s} {v.turbidity_scale:6.2f} "
-                f"{water.robot.colour:7s} {gesture.id:20s} {distance:6.2f} {scale:5.2f} "
-                f"{share:7.1%}",
-                flush=True,
-            )
+        except RobotNotVisible as exc:
+            path = renderer.last_path
+            share = exc.visible_frames
+            distance, scale = path.distance_m, path.distance_scale
+            failed.append(water.id)
+        finally:
+            renderer.close()
+        shares.append(share)
+        v = water.visibility
+        print(
+            f"{water.id:24s} {water.family:6s} {v.jerlov_type:>6s} {v.turbidity_scale:6.2f} "
+            f"{water.robot.colour:7s} {gesture.id:20s} {distance:6.2f} {scale:5.2f} "
+            f"{share:7.1%}",
+            flush=True,
+        )
     shares = np.asarray(shares)
     print(
         f"visible frames: median {np.median(shares):.1%}, lowest {shares.min():.1%}; "

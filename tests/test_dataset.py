@@ -404,10 +404,10 @@ def test_tiny_dataset_round_trips(reference):
             visible = truth["robot_visible"]
             assert visible.dtype == bool and visible.shape == (TINY_FRAMES,)
             assert r["visible_frames"] == pytest.approx(visible.mean(), abs=1e-4)
-            assert r["visible_frames"] >= 0.95 and r["camera_distance_m"] >= 1.0
+            assert r["visible_frames"] >= 0.95 and r["camera_distance_m"] >= 0.7
             assert 0.0 < r["camera_distance_scale"] <= 1.0
             contrast = truth["robot_contrast_levels"][visible]
-            assert (contrast >= 8.0).all() and (truth["robot_visible_share"][visible] >= 0.5).all()
+            assert (contrast >= 8.0).all() and (truth["robot_visible_share"][visible] >= 0.25).all()
             boxes = truth["bbox_xyxy"]
             assert boxes.shape == (TINY_FRAMES, 4) and np.isfinite(boxes).all(axis=1).any()
             seen = boxes[np.isfinite(boxes).all(axis=1)]

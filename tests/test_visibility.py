@@ -74,9 +74,11 @@ def test_a_smooth_gradient_in_the_water_is_not_noise():
 
 
 def test_a_mostly_hidden_robot_is_not_visible():
-    image, seen, hidden = _scene((200, 160, 20), (30, 90, 110), hidden_rows=7)
+    image, seen, hidden = _scene((200, 160, 20), (30, 90, 110), hidden_rows=8)
     v = _contrast(image, seen, hidden, ring_px=3)
-    assert v.visible_share == pytest.approx(0.3) and not v.visible
+    assert v.visible_share == pytest.approx(0.2) and not v.visible
+    image, seen, hidden = _scene((200, 160, 20), (30, 90, 110), hidden_rows=6)
+    assert _contrast(image, seen, hidden, ring_px=3).visible  # 40 % seen: a surfacing robot
     assert not FrameVisibility(math.nan, 0.0, 0).visible
 
 
@@ -187,5 +189,5 @@ def test_generate_reports_a_clip_whose_robot_cannot_be_seen_and_writes_nothing(t
     )
     assert result.returncode == 1, result.stderr[-2000:]
     line = next(x for x in result.stdout.splitlines() if x.startswith("FAILED ASCEND in zz_fog"))
-    assert "RobotNotVisible" in line and "--min-visibility 0.95" in line and "1.00 m" in line
+    assert "RobotNotVisible" in line and "--min-visibility 0.95" in line and "0.70 m" in line
     assert not list(out.rglob("*.mp4")) and not list(out.rglob("*.npz"))

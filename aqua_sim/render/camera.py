@@ -64,9 +64,10 @@ _VIEWS = {
 }
 _AIM_TAU_S = 0.35  # the listener's gaze follows the speaker with this lag
 _STATION_TAU_S = 2.5  # and its station-keeping follows more slowly
-#: The closest the listener comes to see the speaker in murky water (m): the 0.8 m robot,
-#: flippers included, still fits a 38 deg field of view from the side.
-NEAREST_M = 1.0
+#: The closest the listener comes to see the speaker in murky water (m). Seen from the side from
+#: here, the hull (0.68 m with its dome) spans about 60 deg, more than the 54 deg width of a 44 deg
+#: camera, so its ends may leave the frame; only the murkiest shipped water needs this close.
+NEAREST_M = 0.7
 _FOLLOW_SLACK = 1.25  # and lets it get at most this much farther than its station distance
 
 
@@ -74,7 +75,7 @@ _FOLLOW_SLACK = 1.25  # and lets it get at most this much farther than its stati
 class CameraPath:
     viewpoint: str
     distance_m: float  # station-keeping distance: the drawn one times the scale
-    distance_scale: float  # < 1 where the listener closed in to see the speaker
+    distance_scale: float  # distance / the drawn one: < 1 where the listener closed in
     pos_m: np.ndarray  # (N, 3) world
     rot: np.ndarray  # (N, 3, 3) camera to world, columns right, up, backward
     quat: np.ndarray  # (N, 4) (w, x, y, z) of ``rot``
@@ -98,7 +99,7 @@ def plan_camera(
     not depend on it, so a closer path of the same clip differs from it in distance only."""
     n = len(speaker_pos_m)
     t = np.arange(n) / fps
-    distance = float(rng.uniform(*cam.distance_m))
+    drawn = distance = float(rng.uniform(*cam.distance_m))
     if distance_scale != 1.0:
         distance = max(NEAREST_M, distance * distance_scale)
     view = cam.viewpoints[int(rng.integers(len(cam.viewpoints)))]
@@ -151,4 +152,4 @@ def plan_camera(
         )
         rot[k] = r @ wobble
         mujoco.mju_mat2Quat(quat[k], rot[k].ravel())
-    return CameraPath(view, distance, float(distance_scale), pos, rot, quat)
+    return CameraPath(view, distance, distance / drawn, pos, rot, quat)

@@ -7,7 +7,7 @@ them, with the sensor noise's variance (measured in the ring) taken out; and the
 robot's silhouette in the frame that no scenery hides. The ring is what the robot has to stand
 out against (open water, floor, an occluding rock); a robot of bright and dark parts counts as
 seen although their average may match the water. A frame shows the robot when the contrast is
-at least ``CONTRAST_MIN_LEVELS``, at least half of the silhouette is unoccluded and at least
+at least ``CONTRAST_MIN_LEVELS``, at least a quarter of the silhouette is unoccluded and at least
 ``MIN_VISIBLE_PX`` pixels of it are seen.
 """
 
@@ -23,7 +23,7 @@ import numpy as np
 from aqua_sim.render.optics import PinholeCamera, linear_to_srgb
 
 CONTRAST_MIN_LEVELS = 8.0  # 8-bit levels: below this a robot is a faint smudge at best
-VISIBLE_SHARE_MIN = 0.5  # at least half the silhouette in frame is not hidden by scenery
+VISIBLE_SHARE_MIN = 0.25  # a quarter of the silhouette in frame not hidden (surfacing, kelp)
 MIN_VISIBLE_PX = 4
 _RING_FRACTION = 0.015  # ring width, as a fraction of the shorter image side (>= 2 px)
 _RING_GAP_PX = 1  # skipped next to the robot: edge pixels mix robot and surround
