@@ -122,3 +122,24 @@ def test_generate_reports_a_missed_gesture_as_a_failed_clip_and_writes_nothing(t
     assert not list(out.rglob("*.mp4")) and not list(out.rglob("*.npz"))
     metadata = out / "train" / "metadata.jsonl"
     assert not metadata.exists() or metadata.read_text() == ""
+
+
+@pytest.mark.slow
+def test_generate_refuses_the_too_fast_file_and_allow_infeasible_labels_it_as_missed(tmp_path):
+    import json
+
+    root = data_root_copy(tmp_path / "root", gestures={"flip.yaml": FLIP})
+    env = dict(os.environ, AQUA_SIM_ROOT=str(root))
+    out = tmp_path / "out"
+    argv = ["generate", "--out", str(out), "--gestures", "flip", "--size", "32x32"]
+    argv += ["--conditions", "pool_training_tank", "--workers", "1"]
+    result = _cli(*argv, env=env)
+    assert (
+        result.returncode == 2 and "flip.yaml" in result.stderr and "segments[0]" in result.stderr
+    )
+    assert not out.exists() or not list(out.rglob("*.mp4"))
+    result = _cli(*argv, "--allow-infeasible", "--min-visibility", "0", env=env)
+    assert result.returncode == 0, result.stdout + result.stderr
+    record = json.loads((out / "train" / "metadata.jsonl").read_text().splitlines()[0])
+    assert record["label"] == "FAST_FLIP" and record["flight"]["flown_as_written"] is False
+    assert json.loads((out / "dataset.json").read_text())["config"]["allow_infeasible"] is True
