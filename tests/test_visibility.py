@@ -175,6 +175,8 @@ def test_generate_reports_a_clip_whose_robot_cannot_be_seen_and_writes_nothing(t
         .replace("turbidity_scale: 1.8", "turbidity_scale: 4.0")
         .replace("colour: yellow", "colour: grey")
         .replace("b_inf: [0.3, 0.24, 0.1]", "b_inf: [0.45, 0.46, 0.48]")
+        .replace("backscatter_ratio: 1.1", "backscatter_ratio: 2.0")
+        .replace("marine_snow_per_m3: 70", "marine_snow_per_m3: 400")
     )
     root = data_root_copy(tmp_path / "root", waters={"zz_fog.yaml": fog})
     out = tmp_path / "out"
