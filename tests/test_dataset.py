@@ -416,7 +416,9 @@ def test_tiny_dataset_round_trips(reference):
             assert layers["depth_m"].shape == layers["mask"].shape == (TINY_FRAMES, 48, 64)
             assert layers["mask"].any(axis=(1, 2)).any()  # the robot is in view
             robot_depth = layers["depth_m"][layers["mask"]]
-            assert 0.5 < np.median(robot_depth) < 10.0  # camera 1.5-5 m from the speaker
+            # The camera is 0.7-5 m from the speaker's centre (0.7 m in the murkiest water,
+            # render.camera.NEAREST_M), so its near side can be 0.4 m away.
+            assert 0.3 < np.median(robot_depth) < 10.0
     # SHA256SUMS: every clip file (video, ground truth, layers), sha256sum's format, sorted.
     listing = (reference / "SHA256SUMS").read_text().splitlines()
     names = [line.split("  ", 1)[1] for line in listing]
