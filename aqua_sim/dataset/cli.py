@@ -314,15 +314,13 @@ def _raise_interrupt(signum, frame):
 
 
 def run_generate(args: argparse.Namespace) -> int:
-    from aqua_sim.config import ConfigError
-    from aqua_sim.dataset.format import DatasetError
     from aqua_sim.dataset.generate import generate_dataset
 
     signal.signal(signal.SIGTERM, _raise_interrupt)  # `kill` stops as cleanly as Ctrl-C
     if getattr(args, "conversations", None):
         return run_generate_conversations(args)
-    try:
-        report = generate_dataset(
+    report, code = _run_generator(
+        lambda: generate_dataset(
             args.out,
             gestures=args.gestures,
             conditions=args.conditions,
@@ -340,23 +338,34 @@ def run_generate(args: argparse.Namespace) -> int:
             allow_infeasible=args.allow_infeasible,
             min_visibility=args.min_visibility,
         )
+    )
+    if report is None:
+        return code
+    print(report.summary())
+    return 0 if report.ok else 1
+
+
+def _run_generator(make):
+    """``(make(), None)``, or ``(None, exit status)`` when the request is refused (the error is
+    printed, 2) or interrupted (finished clips are kept and the rerun resumes, 130)."""
+    from aqua_sim.config import ConfigError
+    from aqua_sim.dataset.format import DatasetError
+
+    try:
+        return make(), None
     except (DatasetError, ConfigError) as exc:
-        return _error("generate", str(exc))
+        return None, _error("generate", str(exc))
     except KeyboardInterrupt:
         print(
             "interrupted: finished clips are kept; rerun the same command to resume",
             file=sys.stderr,
         )
-        return 130
-    print(report.summary())
-    return 0 if report.ok else 1
+        return None, 130
 
 
 def run_generate_conversations(args: argparse.Namespace) -> int:
     """``generate --conversations N`` (aqua_sim.dataset.conversations_run)."""
-    from aqua_sim.config import ConfigError
     from aqua_sim.dataset.conversations_run import generate_conversations
-    from aqua_sim.dataset.format import DatasetError
 
     refused = [
         flag
@@ -369,8 +378,8 @@ def run_generate_conversations(args: argparse.Namespace) -> int:
     ]
     if refused:
         return _error("generate", f"--conversations does not take {', '.join(refused)}")
-    try:
-        report = generate_conversations(
+    report, code = _run_generator(
+        lambda: generate_conversations(
             args.out,
             count=args.conversations,
             gestures=args.gestures,
@@ -382,14 +391,9 @@ def run_generate_conversations(args: argparse.Namespace) -> int:
             fps=args.fps,
             overwrite=args.overwrite,
         )
-    except (DatasetError, ConfigError) as exc:
-        return _error("generate", str(exc))
-    except KeyboardInterrupt:
-        print(
-            "interrupted: finished clips are kept; rerun the same command to resume",
-            file=sys.stderr,
-        )
-        return 130
+    )
+    if report is None:
+        return code
     done = report["already_done"] + report["made"]
     print(
         f"{done} of {report['planned']} conversation clips in {args.out} ({report['made']} "
