@@ -6,7 +6,9 @@ A checkpoint is a dict saved with ``torch.save`` and read with ``weights_only=Tr
 ``format``, ``config`` (the ``RRCommNetConfig``), ``class_names``, ``options`` (the
 ``TrainOptions`` of the run), ``epoch``, ``best_val_accuracy`` and ``model`` (the state dict of
 the bare network, never a ``DistributedDataParallel`` wrapper's); ``last.pt`` adds the
-optimizer, scheduler, gradient scaler and metrics history for ``--resume``.
+optimizer, scheduler, gradient scaler and metrics history for ``--resume``. A *compact*
+checkpoint (``aqua-sim export --compact``) keeps only what inference needs, its weights in float16;
+the bundled model (``BUNDLED_CHECKPOINT``) is one.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from pathlib import Path
 
 import torch
 
+from aqua_sim import MODELS_DIR
 from aqua_sim.io import atomic_open
 from aqua_sim.rrcommnet import data as rdata
 from aqua_sim.rrcommnet.model import (
@@ -28,6 +31,13 @@ from aqua_sim.rrcommnet.model import (
 from aqua_sim.rrcommnet.options import CONFIG_FLAGS
 
 CHECKPOINT_FORMAT = "aqua-sim-rrcommnet/1"
+
+#: The recognizer that ships with the clone (models/rrcommnet-cpu/README.md is its card):
+#: what ``predict``, ``predict --stream`` and ``export`` use when no --checkpoint is given.
+BUNDLED_CHECKPOINT = MODELS_DIR / "rrcommnet-cpu" / "rrcommnet-cpu.pt"
+
+# What a compact checkpoint keeps of a run's checkpoint (the rest is for --resume).
+COMPACT_KEYS = ("format", "config", "class_names", "options", "epoch", "best_val_accuracy")
 
 # Option names that runs saved under another spelling; a checkpoint's options are read with
 # these renamed, so older runs resume and compare like new ones.
@@ -76,6 +86,32 @@ def load_checkpoint(path: str | Path) -> dict:
     return ckpt
 
 
+def checkpoint_or_bundled(path: str | Path | None) -> Path:
+    """``path``, or the bundled model where none is given (refused, saying why, if missing)."""
+    if path:
+        return Path(path)
+    if not BUNDLED_CHECKPOINT.is_file():
+        raise FileNotFoundError(
+            f"no --checkpoint given and the bundled model {BUNDLED_CHECKPOINT} is missing "
+            f"(it ships with the git clone; {MODELS_DIR.name}/ is read from the clone aqua_sim "
+            "was installed from with pip install -e, or from $AQUA_SIM_ROOT)"
+        )
+    return BUNDLED_CHECKPOINT
+
+
+def compact_checkpoint(ckpt: dict, *, source: str, dtype=torch.float16) -> dict:
+    """What inference needs of ``ckpt`` (``COMPACT_KEYS`` and the weights, floating-point ones
+    cast to ``dtype``), with ``source`` (the checkpoint it came from) kept as provenance; it
+    loads wherever a run's checkpoint does, into a float32 network."""
+    compact = {key: ckpt[key] for key in COMPACT_KEYS if key in ckpt}
+    compact["model"] = {
+        name: value.to(dtype) if value.is_floating_point() else value
+        for name, value in bare_state_dict(ckpt["model"]).items()
+    }
+    compact["compacted_from"] = {"checkpoint": source, "dtype": str(dtype).removeprefix("torch.")}
+    return compact
+
+
 def non_finite_tensors(state: dict) -> list[str]:
     """Names of the floating-point tensors of a state dict that hold NaN or infinite values."""
     return [
@@ -98,7 +134,7 @@ def model_from_checkpoint(
         )
     config = RRCommNetConfig.from_dict(ckpt["config"])
     model = build_rrcommnet(config=config)
-    model.load_state_dict(state)
+    model.load_state_dict(state)  # copies, casting a compact checkpoint's float16 to float32
     return model.eval(), list(ckpt["class_names"])
 
 

@@ -180,9 +180,9 @@ def _predict_parser(subparsers) -> None:
     p.add_argument("clip", nargs="?", help="an MP4 clip (or --stream VIDEO)")
     p.add_argument(
         "--checkpoint",
-        required=True,
         help="best.pt or last.pt of a run, or an .onnx file of `aqua-sim export` (run by "
-        "onnxruntime on the CPU)",
+        "onnxruntime on the CPU); default: the bundled rrcommnet-cpu model "
+        "(models/rrcommnet-cpu/README.md)",
     )
     p.add_argument("--top", type=int, default=3, help="also list the top N messages (default 3)")
     _add_phases_argument(p)
@@ -324,6 +324,12 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _predict(args: argparse.Namespace) -> int:
+    from aqua_sim.rrcommnet.checkpoint import checkpoint_or_bundled
+
+    try:
+        args.checkpoint = checkpoint_or_bundled(args.checkpoint)
+    except FileNotFoundError as exc:
+        return user_error(exc)
     if args.stream:
         return stream_cli.run_stream(args)
     import numpy as np

@@ -1,4 +1,5 @@
-"""``aqua-sim export``: a trained checkpoint as an ONNX file for a robot-side runtime."""
+"""``aqua-sim export``: a trained checkpoint as an ONNX file for a robot-side runtime, or as a
+compact float16 checkpoint (the form the bundled model ships in)."""
 
 from __future__ import annotations
 
@@ -12,16 +13,25 @@ from aqua_sim.rrcommnet.cli import user_error
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "export",
-        help="export a trained checkpoint to ONNX (onnxruntime, TensorRT, a robot's CPU)",
-        description="Write the network of a checkpoint as ONNX: normalised crops [batch, "
-        "frames, 3, crop, crop] in, message scores out (the input `predict` feeds it; "
+        help="export a trained checkpoint to ONNX (onnxruntime, TensorRT, a robot's CPU), or "
+        "as a compact float16 checkpoint",
+        description="--onnx: write the network of a checkpoint as ONNX: normalised crops "
+        "[batch, frames, 3, crop, crop] in, message scores out (the input `predict` feeds it; "
         "docs/export.md says how to make it from camera frames). Class names, frames, crop "
         "size and normalisation go into the file's metadata under 'aqua_sim'. Then onnxruntime "
         "runs the file on a random batch and the largest difference from torch is printed. "
-        "Needs the export extra: pip install 'aqua_sim[export]'.",
+        "Needs the export extra: pip install 'aqua_sim[export]'. --compact: write the "
+        "checkpoint without its optimizer state and with float16 weights (the form of the "
+        "bundled model); it loads wherever a run's checkpoint does.",
     )
-    p.add_argument("--checkpoint", required=True, help="best.pt or last.pt of a run")
-    p.add_argument("--onnx", required=True, metavar="OUT.onnx", help="ONNX file to write")
+    p.add_argument(
+        "--checkpoint",
+        help="best.pt or last.pt of a run (default: the bundled rrcommnet-cpu model)",
+    )
+    p.add_argument("--onnx", metavar="OUT.onnx", help="ONNX file to write")
+    p.add_argument(
+        "--compact", metavar="OUT.pt", help="compact float16 checkpoint to write (weights_only)"
+    )
     p.add_argument(
         "--tolerance",
         type=float,
@@ -34,14 +44,31 @@ def register(subparsers) -> None:
 
 def _export(args: argparse.Namespace) -> int:
     from aqua_sim.rrcommnet import export
+    from aqua_sim.rrcommnet.checkpoint import (
+        atomic_torch_save,
+        checkpoint_or_bundled,
+        compact_checkpoint,
+    )
     from aqua_sim.rrcommnet.train import load_checkpoint, model_from_checkpoint
 
-    out = Path(args.onnx)
     try:
-        if out.suffix.lower() != ".onnx":
-            raise ValueError(f"--onnx {out}: the file name must end in .onnx")
-        model, classes = model_from_checkpoint(load_checkpoint(args.checkpoint), args.checkpoint)
-        print(f"exporting {args.checkpoint} to {out} ...", file=sys.stderr)
+        if not (args.onnx or args.compact):
+            raise ValueError("export needs --onnx OUT.onnx, --compact OUT.pt, or both")
+        if args.onnx and Path(args.onnx).suffix.lower() != ".onnx":
+            raise ValueError(f"--onnx {args.onnx}: the file name must end in .onnx")
+        if args.compact and Path(args.compact).suffix.lower() != ".pt":
+            raise ValueError(f"--compact {args.compact}: the file name must end in .pt")
+        source = checkpoint_or_bundled(args.checkpoint)
+        ckpt = load_checkpoint(source)
+        model, classes = model_from_checkpoint(ckpt, source)
+        if args.compact:
+            out = Path(args.compact)
+            atomic_torch_save(compact_checkpoint(ckpt, source=str(source)), out)
+            print(f"{out}: {out.stat().st_size / 1e6:.1f} MB, float16 weights of {source}")
+        if not args.onnx:
+            return 0
+        out = Path(args.onnx)
+        print(f"exporting {source} to {out} ...", file=sys.stderr)
         export.export_onnx(model, classes, out)
         difference = check_export(model, export.OnnxRecognizer(out))
     except (ImportError, OSError, ValueError) as exc:
