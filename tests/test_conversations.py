@@ -102,9 +102,11 @@ def test_generate_conversations_layout_and_ground_truth(talks, capsys):
                                       if s["robot"] == "speaker"]  # fmt: skip
         truth = files.read_npz(out / "ground_truth" / f"{record['clip_id']}.npz")
         assert len(truth["gesturing"]) == record["frames"]
-        # The listener keeps near its place in front of the camera (it drifts as it hovers).
+        # The listener keeps near its place in front of the camera. It holds attitude, not
+        # position, so its start noise (a few cm/s, a few deg) lets it coast as it hovers:
+        # 0.13-0.39 m in 25 s for conversation seeds 0-3, and 0.39 m in these clips.
         gap = np.linalg.norm(truth["listener_qpos"][:, :3] - truth["camera_pos"], axis=1)
-        assert np.allclose(gap, np.linalg.norm(LISTENER_OFFSET_M), atol=0.3)
+        assert np.allclose(gap, np.linalg.norm(LISTENER_OFFSET_M), atol=0.5)
         assert np.isfinite(truth["bbox_xyxy"]).all(axis=1).mean() > 0.5  # the speaker in view
 
 

@@ -109,19 +109,46 @@ def test_simulate_exits_non_zero_for_a_missed_or_refused_gesture(tmp_path):
     assert "warning:" in result.stderr and "pitch 720 -> " in result.stdout
 
 
-def test_generate_reports_a_missed_gesture_as_a_failed_clip_and_writes_nothing(tmp_path):
-    root = data_root_copy(tmp_path / "root", gestures={"jerk.yaml": JERK})
+def test_generate_refuses_a_missed_gesture_lists_it_and_a_rerun_skips_it(tmp_path):
+    import json
+
+    # JERK misses its target whatever the water; HOVER, one second of station keeping, does not.
+    hover = HEAD.format(name="HOVER", index=17) + "  - {duration: 1.0}\n"
+    root = data_root_copy(tmp_path / "root", gestures={"jerk.yaml": JERK, "hover.yaml": hover})
     env = dict(os.environ, AQUA_SIM_ROOT=str(root))
     out = tmp_path / "out"
-    argv = ["generate", "--out", str(out), "--gestures", "jerk", "--size", "32x32"]
-    result = _cli(*argv, "--conditions", "pool_training_tank", "--workers", "1", env=env)
-    assert result.returncode == 1, result.stderr
-    line = next(x for x in result.stdout.splitlines() if x.startswith("FAILED JERK"))
+    argv = ["generate", "--out", str(out), "--gestures", "jerk,hover", "--size", "32x32"]
+    argv += ["--conditions", "pool_training_tank", "--workers", "1"]
+    result = _cli(*argv, env=env)
+    assert result.returncode == 0, result.stderr  # complete: one clip made, one refused
+    line = next(x for x in result.stdout.splitlines() if x.startswith("REFUSED JERK"))
     assert "GestureNotFlown" in line and "jerk.yaml: segment 0: commanded" in line
     assert "achieved" in line
-    assert not list(out.rglob("*.mp4")) and not list(out.rglob("*.npz"))
-    metadata = out / "train" / "metadata.jsonl"
-    assert not metadata.exists() or metadata.read_text() == ""
+    assert "1 clip(s) refused by the flight or visibility check" in result.stdout
+
+    # Nothing of JERK on disk but its line in refused.jsonl; the dataset is complete.
+    assert [p.name for p in out.rglob("*.mp4")] == ["HOVER__pool_training_tank__00.mp4"]
+    assert [p.name for p in out.rglob("*.npz")] == ["HOVER__pool_training_tank__00.npz"]
+    metadata = (out / "train" / "metadata.jsonl").read_text().splitlines()
+    assert [json.loads(x)["label"] for x in metadata] == ["HOVER"]
+    (refused,) = [json.loads(x) for x in (out / "refused.jsonl").read_text().splitlines()]
+    assert refused["label"] == "JERK" and refused["reason"].startswith("GestureNotFlown")
+    assert (out / "SHA256SUMS").is_file()
+    card = (out / "README.md").read_text()
+    assert "| train | 1 |" in card and "1 planned clips are not in it" in card
+    result = _cli("validate", str(out), env=env)
+    assert result.returncode == 0, result.stdout
+    assert "OK: 1 clips (1 refused at generation, refused.jsonl)" in result.stdout
+
+    # A rerun renders nothing: the made clip is finished, the refused one settled by its seed.
+    before = {p.name: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
+    result = _cli(*argv, env=env)
+    assert result.returncode == 0, result.stderr
+    assert "1 of 2 clips" in result.stdout and "(0 made now, 1 already there)" in result.stdout
+    assert "REFUSED" not in result.stdout and "1 clip(s) refused" in result.stdout
+    assert (out / "refused.jsonl").read_text().count("\n") == 1
+    mp4 = next(out.rglob("*.mp4"))
+    assert mp4.stat().st_mtime_ns == before[mp4.name]
 
 
 @pytest.mark.slow

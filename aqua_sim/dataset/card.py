@@ -113,9 +113,13 @@ class _NoAliases(yaml.SafeDumper):
         return True
 
 
-def dataset_card(description: dict) -> str:
-    """``OUT/README.md``: the YAML header ``datasets`` reads, then what the dataset is."""
+def dataset_card(description: dict, refused: dict[str, int] | None = None) -> str:
+    """``OUT/README.md``: the YAML header ``datasets`` reads, then what the dataset is.
+    ``refused``: clips per split that the flight or visibility check refused (``refused.jsonl``),
+    left out of the counts."""
     d = description
+    refused = {split: n for split, n in (refused or {}).items() if n}
+    made = d["num_clips"] - sum(refused.values())
     header = yaml.dump(_header(d), Dumper=_NoAliases, sort_keys=False, allow_unicode=True)
     generator = d["generator"]
     lines = [
@@ -125,7 +129,7 @@ def dataset_card(description: dict) -> str:
         "",
         "Synthetic videos of the Aqua hexapod AUV performing the gestural messages of RRCommNet",
         f"(Enan et al., IROS 2022), rendered by {generator['name']} {generator['version']} with",
-        f"master seed {d['master_seed']}: {d['num_clips']} clips at {d['width']} x {d['height']}"
+        f"master seed {d['master_seed']}: {made} clips at {d['width']} x {d['height']}"
         f" px and {d['fps']:g} frames/s, H.264 ({d['codec']['encoder']}, {d['codec']['pix_fmt']})"
         " MP4. Test clips come from waters that no training clip shows.",
         "",
@@ -151,7 +155,14 @@ def dataset_card(description: dict) -> str:
     ]
     for split in fmt.SPLITS:
         info = d["splits"].get(split, {"clips": 0, "conditions": []})
-        lines.append(f"| {split} | {info['clips']} | {', '.join(info['conditions']) or '-'} |")
+        clips = info["clips"] - refused.get(split, 0)
+        lines.append(f"| {split} | {clips} | {', '.join(info['conditions']) or '-'} |")
+    if refused:
+        lines += [
+            "",
+            f"{sum(refused.values())} planned clips are not in it: the flight or visibility "
+            f"check refused them ({fmt.REFUSED} lists each and why).",
+        ]
     lines += [
         "",
         "## Classes",

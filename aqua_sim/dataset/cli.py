@@ -479,6 +479,7 @@ def run_preview(args: argparse.Namespace) -> int:
 
 
 def run_validate(args: argparse.Namespace) -> int:
+    from aqua_sim.dataset import format as fmt
     from aqua_sim.dataset.format import DatasetError
     from aqua_sim.dataset.tools import validate_dataset
 
@@ -491,8 +492,9 @@ def run_validate(args: argparse.Namespace) -> int:
     for line in report.problems:
         print(f"problem: {line}")
     verdict = "OK" if report.ok else f"{len(report.problems)} problem(s)"
+    refused = f" ({report.refused} refused at generation, {fmt.REFUSED})" if report.refused else ""
     print(
-        f"{verdict}: {report.clips} clips, {report.frames} frames, "
+        f"{verdict}: {report.clips} clips{refused}, {report.frames} frames, "
         f"{report.checksummed} checksums checked in {args.out}"
     )
     return 0 if report.ok else 1

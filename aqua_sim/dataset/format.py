@@ -36,6 +36,9 @@ ANNOTATIONS_DIR = "annotations"
 GROUND_TRUTH_DIR = "ground_truth"
 LAYERS_DIR = "layers"
 CHECKSUMS = "SHA256SUMS"
+#: Clips the flight or visibility check refused (not labelled, no files), one JSON line each:
+#: their seeds decide it, so a rerun skips them and the dataset is complete without them.
+REFUSED = "refused.jsonl"
 DATASET_CARD = "README.md"  # read by ``datasets.load_dataset(OUT)``; see ``card``
 LOCK_FILE = ".generate.lock"
 VIDEO_SUFFIX = ".mp4"
@@ -44,6 +47,7 @@ OWNED_ENTRIES = (
     DATASET_JSON,
     CLASS_IND,
     CHECKSUMS,
+    REFUSED,
     DATASET_CARD,
     *SPLITS,
     ANNOTATIONS_DIR,

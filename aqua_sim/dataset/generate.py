@@ -165,11 +165,13 @@ def generate_dataset(
     with files.OutputLock(out_dir):
         outdir.claim(out_dir, plan.description, overwrite)
         done = outdir.finished_records(out_dir, plan.jobs, layered)
-        todo = [j for j in plan.jobs if j.clip_id not in done]
+        refused = outdir.refused_records(out_dir, plan.jobs)
+        todo = [j for j in plan.jobs if j.clip_id not in done and j.clip_id not in refused]
         report = GenerationReport(
             out_dir=out_dir,
             planned=len(plan.jobs),
             already_done=len(done),
+            already_refused=len(refused),
             stage_s=dict.fromkeys(("setup", *STAGES), 0.0),
             engine=request.engine,
         )
@@ -320,7 +322,8 @@ def _run(out_dir: Path, plan: _Plan, todo, request: _Request, report, progress: 
     from tqdm import tqdm
 
     def should_stop() -> bool:
-        return report.made == 0 and len(report.failures) >= _GIVE_UP_AFTER_FAILURES
+        tried = len(report.failures) + len(report.refused)
+        return report.made == 0 and tried >= _GIVE_UP_AFTER_FAILURES
 
     start_engine = _start_ray if request.engine == "ray" else _start_local
     results = start_engine(plan, todo, request, report, should_stop)
@@ -348,15 +351,22 @@ def _run(out_dir: Path, plan: _Plan, todo, request: _Request, report, progress: 
         results.close()
         bar.close()
         report.wall_s = time.perf_counter() - start
-    report.gave_up = should_stop() and report.already_done + len(report.failures) < report.planned
+    tried = (
+        report.already_done + report.already_refused + len(report.failures) + len(report.refused)
+    )
+    report.gave_up = should_stop() and tried < report.planned
 
 
 def _record(out_dir: Path, job: ClipJob, result: TaskResult, report, bar) -> None:
     """A landed clip: its files written, then its record appended (which makes it finished);
-    or its failure noted."""
+    or its refusal recorded in ``refused.jsonl`` (which settles it too); or its fault noted."""
     if not result.ok:
         failure = ClipFailure(job.clip_id, job.label, job.condition_id, result.error, result.detail)
-        report.failures.append(failure)
+        if failure.refused:
+            fmt.append_record(out_dir / fmt.REFUSED, outdir.refusal_record(job, result.error))
+            report.refused.append(failure)
+        else:
+            report.failures.append(failure)
         bar.write(failure.line(), file=sys.stderr)
         return
     if result.retried_after:

@@ -10,7 +10,8 @@ nothing. Any other difference (seed, size, fps, layers, a changed message or con
 the versions that made it) is refused: those change the bytes of clips already made.
 
 At the end, :func:`finalize` rewrites the metadata and annotation lists sorted by clip id, the
-dataset card (``README.md``) and, once every planned clip is in, ``SHA256SUMS``.
+dataset card (``README.md``) and, once every planned clip is in or refused (``refused.jsonl``:
+the flight or visibility check refused its seeded draws), ``SHA256SUMS``.
 """
 
 from __future__ import annotations
@@ -136,10 +137,43 @@ def finished_records(out_dir: Path, jobs: list[ClipJob], layers: bool) -> dict[s
     return done
 
 
+def refusal_record(job: ClipJob, error: str) -> dict:
+    """The ``refused.jsonl`` line of a clip the flight or visibility check refused."""
+    return {
+        "clip_id": job.clip_id,
+        "file_name": job.file_name,  # the name it would have had
+        "split": job.split,
+        "label": job.label,
+        "condition": job.condition_id,
+        "seed": job.seed,
+        "reason": error,
+    }
+
+
+def refused_records(out_dir: Path, jobs: list[ClipJob]) -> dict[str, dict]:
+    """Clips of this plan that an earlier run refused (same split, name and seed: the same
+    draws, so the same verdict); ``refused.jsonl`` is rewritten to them."""
+    by_id = {j.clip_id: j for j in jobs}
+    path = out_dir / fmt.REFUSED
+    records, _ = fmt.read_records(path)
+    refused = {}
+    for record in records:
+        job = by_id.get(record["clip_id"])
+        same = job is not None and (job.split, job.file_name, job.seed) == (
+            record.get("split"), record.get("file_name"), record.get("seed")
+        )  # fmt: skip
+        if same:
+            refused[job.clip_id] = record
+    if refused or path.exists():
+        fmt.write_records(path, refused.values())
+    return refused
+
+
 def finalize(out_dir: Path, jobs: list[ClipJob], layers: bool) -> None:
     """Metadata and annotation lists, sorted by clip id, and the dataset card, written
-    atomically; then, if every planned clip is in, ``SHA256SUMS`` over all their files (so its
-    presence means complete)."""
+    atomically; then, if every planned clip is in or refused, ``SHA256SUMS`` over all their
+    files (so its presence means complete)."""
+    refused = refused_records(out_dir, jobs)
     finished = set()
     for split in fmt.SPLITS:
         if not any(j.split == split for j in jobs):
@@ -150,7 +184,9 @@ def finalize(out_dir: Path, jobs: list[ClipJob], layers: bool) -> None:
         write_text(out_dir / "annotations" / f"{split}.txt", fmt.annotation_lines(split, records))
         finished.update(r["clip_id"] for r in records)
     description = json.loads((out_dir / fmt.DATASET_JSON).read_text(encoding="utf-8"))
-    write_text(out_dir / fmt.DATASET_CARD, card.dataset_card(description))
-    if all(j.clip_id in finished for j in jobs):
-        paths = [p for j in jobs for p in paths_for(out_dir, j, layers) if p is not None]
+    by_split = {s: sum(r["split"] == s for r in refused.values()) for s in fmt.SPLITS}
+    write_text(out_dir / fmt.DATASET_CARD, card.dataset_card(description, by_split))
+    if all(j.clip_id in finished or j.clip_id in refused for j in jobs):
+        made = [j for j in jobs if j.clip_id in finished]
+        paths = [p for j in made for p in paths_for(out_dir, j, layers) if p is not None]
         write_text(out_dir / fmt.CHECKSUMS, files.checksums_text(out_dir, paths))

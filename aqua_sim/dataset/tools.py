@@ -49,6 +49,7 @@ class ValidationReport:
     clips: int = 0
     frames: int = 0
     checksummed: int = 0  # files whose SHA-256 was checked against SHA256SUMS
+    refused: int = 0  # clips the flight or visibility check refused (refused.jsonl)
     problems: list[str] = dataclasses.field(default_factory=list)
     warnings: list[str] = dataclasses.field(default_factory=list)
 
@@ -88,6 +89,10 @@ def validate_dataset(out_dir: str | os.PathLike, *, decode: bool = True) -> Vali
         problem(f"{fmt.CLASS_IND}: {exc}")
     width, height, fps = description["width"], description["height"], description["fps"]
     layers = description.get("layers", [])
+    refused, bad = fmt.read_records(out_dir / fmt.REFUSED)
+    if bad:
+        problem(f"{fmt.REFUSED}: {bad} unreadable line(s)")
+    report.refused = len(refused)
     for split, info in description["splits"].items():
         if info["clips"] == 0:
             continue
@@ -97,10 +102,15 @@ def validate_dataset(out_dir: str | os.PathLike, *, decode: bool = True) -> Vali
             problem(f"{split}/{fmt.METADATA} is missing")
         if bad:
             problem(f"{split}/{fmt.METADATA}: {bad} unreadable line(s)")
-        if len(records) != info["clips"]:
+        refused_here = {r["clip_id"] for r in refused if r.get("split") == split}
+        both = refused_here & {r["clip_id"] for r in records}
+        if both:
+            problem(f"{split}: {', '.join(sorted(both))} both in {fmt.METADATA} and {fmt.REFUSED}")
+        if len(records) + len(refused_here) != info["clips"]:
             problem(
-                f"{split}: {len(records)} of {info['clips']} clips in {fmt.METADATA} "
-                "(incomplete run? rerun the same generate command)"
+                f"{split}: {len(records)} of {info['clips']} clips in {fmt.METADATA} and "
+                f"{len(refused_here)} in {fmt.REFUSED} (incomplete run? rerun the same generate "
+                "command)"
             )
         listed = set()
         for record in records:
