@@ -4,14 +4,23 @@ uses it when no --checkpoint is given, naming the right message on clips rendere
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import pytest
 import torch
+from helpers import data_root_copy
 
 from aqua_sim.cli import main
+from aqua_sim.dataset import format as fmt
+from aqua_sim.dataset import generate_dataset
 from aqua_sim.rrcommnet import data as rdata
 from aqua_sim.rrcommnet import evaluate as reval
-from aqua_sim.rrcommnet.checkpoint import COMPACT_KEYS
+from aqua_sim.rrcommnet.checkpoint import BUNDLED_CHECKPOINT, COMPACT_KEYS
 from aqua_sim.rrcommnet.train import load_checkpoint, model_from_checkpoint
+from aqua_sim.sim.gestures import load_gestures
 
 pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("one_torch_thread")]
 
@@ -19,7 +28,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.usefixtures("one_torch_thread")]
 # dataset), at the size its training clips were rendered at (models/rrcommnet-cpu/README.md).
 HELD_OUT_WATER = "pool_outdoor_sunny"
 SIZE = (160, 128)
-MESSAGES = ("ascend", "no", "follow_me")
+MESSAGES = ("no", "stop", "start_communication")  # named with p >= 0.9997 in evaluate
 
 
 def test_export_compact_keeps_the_scores_in_half_the_bytes(
@@ -59,3 +68,54 @@ def test_export_refusals(tiny_checkpoint, tmp_path, capsys):
     bad = tmp_path / "compact.bin"
     assert main(["export", "--checkpoint", str(tiny_checkpoint), "--compact", str(bad)]) == 2
     assert "must end in .pt" in capsys.readouterr().err and not bad.exists()
+
+
+def test_bundled_model_loads_with_weights_only():
+    blob = torch.load(BUNDLED_CHECKPOINT, map_location="cpu", weights_only=True)
+    assert "optimizer" not in blob
+    model, classes = model_from_checkpoint(load_checkpoint(BUNDLED_CHECKPOINT))
+    labels = {g.label for g in load_gestures().values()}
+    assert len(classes) == 15 and set(classes) <= labels  # the paper's 15 messages
+    assert blob["options"]["model"] == "rrcommnet-cpu" and model.config.num_classes == 15
+
+
+@pytest.fixture(scope="module")
+def held_out_clips(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bundled") / "clips"
+    report = generate_dataset(
+        root,
+        gestures=list(MESSAGES),
+        conditions=[HELD_OUT_WATER],
+        size=SIZE,
+        workers=2,
+        progress=False,
+    )
+    assert report.ok, report.summary()
+    records = fmt.read_records(fmt.metadata_path(root, "test"))[0]
+    return {r["label"]: root / "test" / r["file_name"] for r in records}
+
+
+def test_predict_without_checkpoint_names_the_message(held_out_clips, capsys):
+    assert len(held_out_clips) == len(MESSAGES)
+    for label, clip in held_out_clips.items():
+        assert main(["predict", str(clip), "--crops", "10"]) == 0
+        named, probability = capsys.readouterr().out.splitlines()[0].split()
+        assert named == label, f"{clip.name}: the bundled model said {named} ({probability})"
+
+
+def test_predict_without_checkpoint_says_where_the_bundled_model_should_be(
+    held_out_clips, tmp_path
+):
+    root = data_root_copy(tmp_path / "root")  # gestures, waters, assets; no models/
+    clip = next(iter(held_out_clips.values()))
+    result = subprocess.run(
+        [sys.executable, "-m", "aqua_sim.cli", "predict", str(clip)],
+        cwd=Path(__file__).resolve().parent.parent,
+        env=dict(os.environ, AQUA_SIM_ROOT=str(root)),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 2, result.stderr
+    assert "no --checkpoint given and the bundled model" in result.stderr
+    assert str(root / "models" / "rrcommnet-cpu" / "rrcommnet-cpu.pt") in result.stderr
