@@ -91,12 +91,20 @@ def test_similarity_command(tmp_path, capsys):
     text = (GESTURES_DIR / "yes.yaml").read_text().replace('name: "YES"', "name: NOD TWICE")
     candidate.write_text(text)
     labels = ["ASCEND", "EMERGENCY_SURFACING", "YES", "NO"]
-    report = tmp_path / "confusion.json"
+    report = tmp_path / "eval" / "model" / "confusion.json"  # as `evaluate --out eval` writes it
+    report.parent.mkdir(parents=True)
     matrix = [[8, 2, 0, 0], [3, 7, 0, 0], [0, 0, 10, 0], [0, 0, 1, 9]]
     report.write_text(json.dumps({"classes": labels, "matrix": matrix}))
     out = tmp_path / "sim"
     argv = ["similarity", "ascend", "emergency_surfacing", "yes", "no", "--fps", "5"]
-    argv += ["--out", str(out), "--candidate", str(candidate), "--confusion", str(report)]
+    argv += [
+        "--out",
+        str(out),
+        "--candidate",
+        str(candidate),
+        "--confusion",
+        str(tmp_path / "eval"),
+    ]
     assert main(argv) == 0
     printed = capsys.readouterr().out
     assert "closest pairs" in printed and "NOD_TWICE" in printed and "Spearman rho" in printed
@@ -120,3 +128,11 @@ def test_similarity_refuses_bad_input(tmp_path, capsys):
     bad.write_text(json.dumps({"classes": ["A"], "something": 1}))
     assert main(["similarity", "yes", "no", "--confusion", str(bad), "--out", str(tmp_path)]) == 2
     assert "confusion_matrix" in capsys.readouterr().err
+    # An `evaluate --out` folder of two models' reports: the command asks which one.
+    reports = tmp_path / "eval"
+    for name in ("a", "b"):
+        (reports / name).mkdir(parents=True)
+        (reports / name / "confusion.json").write_text(json.dumps({"classes": [], "matrix": []}))
+    argv = ["similarity", "yes", "no", "--confusion", str(reports), "--out", str(tmp_path)]
+    assert main(argv) == 2
+    assert "holds the reports of 2 models; name one" in capsys.readouterr().err

@@ -40,8 +40,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--confusion",
         metavar="REPORT",
-        help="an `aqua-sim evaluate` report (its metrics.json, confusion.json or their folder): "
-        "rank correlation of similarity against the model's confusions",
+        help="an `aqua-sim evaluate` report (its metrics.json, confusion.json, their folder, or "
+        "the --out folder of a one-model evaluate): rank correlation of similarity against the "
+        "model's confusions",
     )
     p.set_defaults(handler=run)
 
@@ -49,11 +50,18 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _read_confusion(path: str) -> tuple[list[str], list[list[int]], Path]:
     """Classes and confusion matrix (rows true, columns predicted) of an evaluate report."""
     path = Path(path)
+    names = ("confusion.json", "metrics.json")
+    if path.is_dir() and not any((path / n).is_file() for n in names):
+        # The folder of `evaluate --out`: one report folder per checkpoint scored.
+        models = sorted(d for d in path.iterdir() if (d / "confusion.json").is_file())
+        if len(models) > 1:
+            raise ValueError(
+                f"--confusion {path} holds the reports of {len(models)} models; name one: "
+                + ", ".join(str(d) for d in models)
+            )
+        path = models[0] if models else path
     if path.is_dir():
-        path = next(
-            (path / n for n in ("confusion.json", "metrics.json") if (path / n).is_file()),
-            path / "confusion.json",
-        )
+        path = next((path / n for n in names if (path / n).is_file()), path / "confusion.json")
     if not path.is_file():
         raise FileNotFoundError(
             f"--confusion {path}: not found (confusion.json or metrics.json of `aqua-sim evaluate`)"
