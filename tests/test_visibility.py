@@ -193,4 +193,5 @@ def test_generate_reports_a_clip_whose_robot_cannot_be_seen_and_writes_nothing(t
     # Its only clip refused: nothing is made, so the run is not a success.
     line = next(x for x in result.stdout.splitlines() if x.startswith("REFUSED ASCEND in zz_fog"))
     assert "RobotNotVisible" in line and "--min-visibility 0.95" in line and "0.70 m" in line
+    assert "no clip made: the checks refused every planned clip" in result.stdout
     assert not list(out.rglob("*.mp4")) and not list(out.rglob("*.npz"))

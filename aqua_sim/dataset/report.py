@@ -101,6 +101,8 @@ class GenerationReport:
                 "failed or were refused; "
                 "fix the cause and rerun (finished clips are kept)"
             )
+        elif self.complete and self.already_done + self.made == 0:
+            lines.append("no clip made: the checks refused every planned clip")
         elif not self.complete:
             lines.append("incomplete: rerun the same command to make the missing clips")
         return "\n".join(lines)
