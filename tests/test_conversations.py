@@ -126,6 +126,19 @@ def test_conversations_resume_and_refuse_other_settings(talks, capsys):
 
 
 @pytest.mark.slow
+def test_validate_finds_a_conversation_clip_without_its_labels(talks, tmp_path, capsys):
+    import shutil
+
+    out = shutil.copytree(talks[0], tmp_path / "talks")
+    truth = out / "ground_truth" / "TALK__pool_training_tank__00.npz"
+    arrays = dict(np.load(truth))
+    del arrays["gesturing"]
+    files.write_npz(truth, arrays)
+    assert main(["validate", str(out)]) == 1
+    assert f"ground_truth/{truth.name}: no 'gesturing'" in capsys.readouterr().out
+
+
+@pytest.mark.slow
 @pytest.mark.usefixtures("one_torch_thread")
 def test_evaluate_conversations_on_generated_clips(talks, tiny_checkpoint, tmp_path, capsys):
     out, _ = talks

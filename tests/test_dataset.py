@@ -666,6 +666,11 @@ def test_validate_finds_broken_files(reference, tmp_path):
     record = json.loads(lines[0])
     record["label_id"] = 5
     meta.write_text(json.dumps(record) + "\n")  # one record dropped, the other mislabelled
+    truth = out / "ground_truth" / f"{record['clip_id']}.npz"
+    arrays = dict(np.load(truth))
+    del arrays["bbox_xyxy"]
+    arrays["t"] = arrays["t"][:-1]
+    files.write_npz(truth, arrays)  # a key lost, a row short
     report = validate_dataset(out)
     text = "\n".join(report.problems)
     assert not report.ok
@@ -674,6 +679,8 @@ def test_validate_finds_broken_files(reference, tmp_path):
     assert "disagree with classInd.txt" in text
     assert "annotations/test.txt does not match" in text
     assert "is not in metadata.jsonl" in text  # the dropped clip's video is still there
+    assert f"ground_truth/{truth.name}: no 'bbox_xyxy'" in text
+    assert f"ground_truth/{truth.name}: t has {len(arrays['t'])} rows" in text
 
 
 def test_validate_checks_every_file_against_sha256sums(reference, tmp_path):

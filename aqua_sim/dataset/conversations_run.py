@@ -40,9 +40,6 @@ from aqua_sim.dataset.plan import (
 from aqua_sim.dataset.pool import Task, run_tasks
 from aqua_sim.io import write_json, write_text
 
-_TRUTH_KEYS = ("t", "pos", "quat", "camera_pos", "camera_quat", "bbox_xyxy", "listener_qpos",
-               "speaker_label_id", "listener_label_id", "gesturing")  # fmt: skip
-
 
 def segments_path(root: Path, split: str) -> Path:
     return root / fmt.ANNOTATIONS_DIR / f"{split}{SEGMENTS_SUFFIX}"
@@ -323,10 +320,11 @@ def _check_conversation(out_dir, split, record, labels, geometry, decode, report
     except Exception as exc:  # noqa: BLE001
         problem(f"ground_truth/{record['clip_id']}.npz: cannot be read ({exc})")
         return
-    for key in _TRUTH_KEYS:
-        if key not in truth or len(truth[key]) != frames:
-            problem(f"ground_truth/{record['clip_id']}.npz: {key!r} missing or not {frames} rows")
-            return
+    missing = fmt.truth_problems(truth, fmt.CONVERSATION_TRUTH_KEYS, frames)
+    for line in missing:
+        problem(f"ground_truth/{record['clip_id']}.npz: {line}")
+    if missing:
+        return
     for s in record.get("segments", []):
         first, last = s["frames"]
         ok_label = 0 <= s["label_id"] < len(labels) and labels[s["label_id"]] == s["label"]

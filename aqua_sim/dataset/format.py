@@ -64,6 +64,47 @@ class DatasetError(ValueError):
     file."""
 
 
+#: Per-frame arrays of a clip's ``ground_truth/<clip>.npz``, one row a frame (docs/dataset.md).
+CLIP_TRUTH_KEYS = (
+    "t",
+    "pos",
+    "quat",
+    "body_rates",
+    "flipper_angles",
+    "setpoint_quat",
+    "camera_pos",
+    "camera_quat",
+    "bbox_xyxy",
+    "robot_contrast_levels",
+    "robot_visible_share",
+    "robot_visible",
+)
+#: The same for a conversation clip (``generate --conversations``).
+CONVERSATION_TRUTH_KEYS = (
+    "t",
+    "pos",
+    "quat",
+    "camera_pos",
+    "camera_quat",
+    "bbox_xyxy",
+    "listener_qpos",
+    "speaker_label_id",
+    "listener_label_id",
+    "gesturing",
+)
+
+
+def truth_problems(arrays, keys: Iterable[str], frames) -> list[str]:
+    """What a clip's ground-truth arrays lack: each of ``keys`` missing or not ``frames`` rows."""
+    problems = []
+    for key in keys:
+        if key not in arrays:
+            problems.append(f"no {key!r}")
+        elif len(arrays[key]) != frames:
+            problems.append(f"{key} has {len(arrays[key])} rows, clip has {frames} frames")
+    return problems
+
+
 # -- paths -----------------------------------------------------------------------------------
 
 

@@ -24,22 +24,6 @@ from aqua_sim.dataset.format import DatasetError
 from aqua_sim.dataset.plan import DEFAULT_MIN_VISIBILITY
 from aqua_sim.io import atomic_open, write_bytes, write_text
 
-_TRUTH_KEYS = (
-    "t",
-    "pos",
-    "quat",
-    "body_rates",
-    "flipper_angles",
-    "setpoint_quat",
-    "camera_pos",
-    "camera_quat",
-    "bbox_xyxy",
-    "robot_contrast_levels",
-    "robot_visible_share",
-    "robot_visible",
-)
-
-
 # -- validate -----------------------------------------------------------------------------
 
 
@@ -233,14 +217,8 @@ def _check_clip(out_dir, split, record, labels, geometry, layers, decode, report
     truth = out_dir / "ground_truth" / f"{record['clip_id']}.npz"
     try:
         arrays = files.read_npz(truth)
-        for key in _TRUTH_KEYS:
-            if key not in arrays:
-                problem(f"ground_truth/{truth.name}: no {key!r}")
-            elif len(arrays[key]) != record.get("frames"):
-                problem(
-                    f"ground_truth/{truth.name}: {key} has {len(arrays[key])} rows, "
-                    f"clip has {record.get('frames')} frames"
-                )
+        for line in fmt.truth_problems(arrays, fmt.CLIP_TRUTH_KEYS, record.get("frames")):
+            problem(f"ground_truth/{truth.name}: {line}")
         if "t" in arrays and np.any(np.diff(arrays["t"]) <= 0):
             problem(f"ground_truth/{truth.name}: t is not increasing")
     except Exception as exc:  # noqa: BLE001
