@@ -292,29 +292,12 @@ def validate_conversations(out_dir: Path, description: dict, report, *, decode: 
 
 
 def _check_conversation(out_dir, split, record, labels, geometry, decode, report) -> None:
+    from aqua_sim.dataset.tools import check_video
+
     problem = report.problems.append
-    width, height, fps = geometry
-    name = f"{split}/{record['file_name']}"
-    path = out_dir / split / record["file_name"]
-    if not path.is_file():
-        problem(f"{name}: missing")
+    if not check_video(out_dir, split, record, geometry, decode, report):
         return
-    report.clips += 1
-    try:
-        info = video.probe(path)
-        count = video.count_frames(path, decode=decode)
-    except Exception as exc:  # noqa: BLE001 - any decoder error is a problem with this file
-        problem(f"{name}: does not decode ({type(exc).__name__}: {exc})")
-        return
-    report.frames += count
-    frames = record.get("frames")
-    if count != frames:
-        problem(f"{name}: {count} frames, metadata says {frames}")
-    if (info["width"], info["height"]) != (width, height) or abs((info["fps"] or 0) - fps) > 1e-3:
-        problem(
-            f"{name}: {info['width']}x{info['height']} at {info['fps']} frames/s, dataset "
-            f"is {width}x{height} at {fps}"
-        )
+    name, frames = f"{split}/{record['file_name']}", record.get("frames")
     try:
         truth = files.read_npz(fmt.ground_truth_path(out_dir, record["clip_id"]))
     except Exception as exc:  # noqa: BLE001

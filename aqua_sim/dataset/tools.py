@@ -123,6 +123,36 @@ def validate_dataset(out_dir: str | os.PathLike, *, decode: bool = True) -> Vali
     return report
 
 
+def check_video(out_dir: Path, split: str, record: dict, geometry, decode: bool, report) -> bool:
+    """One clip's video against its record and the dataset's (width, height, fps): present,
+    decodable, its frame count, size, codec and rate; False when missing or undecodable."""
+    problem = report.problems.append
+    width, height, fps = geometry
+    name = f"{split}/{record['file_name']}"
+    path = out_dir / split / record["file_name"]
+    if not path.is_file():
+        problem(f"{name}: missing")
+        return False
+    report.clips += 1
+    try:
+        info = video.probe(path)
+        count = video.count_frames(path, decode=decode)
+    except Exception as exc:  # noqa: BLE001 - any decoder error is a problem with this file
+        problem(f"{name}: does not decode ({type(exc).__name__}: {exc})")
+        return False
+    report.frames += count
+    if count != record.get("frames"):
+        counted = "frames decoded" if decode else "video packets"
+        problem(f"{name}: {count} {counted}, metadata says {record.get('frames')} frames")
+    if (info["width"], info["height"]) != (width, height):
+        problem(f"{name}: {info['width']}x{info['height']}, dataset is {width}x{height}")
+    if info["codec"] != "h264" or info["pix_fmt"] != video.PIX_FMT:
+        problem(f"{name}: {info['codec']} {info['pix_fmt']}, expected h264 {video.PIX_FMT}")
+    if info["fps"] is None or abs(info["fps"] - fps) > 1e-3:
+        problem(f"{name}: {info['fps']} frames/s, dataset is {fps}")
+    return True
+
+
 def _check_checksums(out_dir: Path, report: ValidationReport) -> None:
     """Every clip file against ``SHA256SUMS``: changed, missing and unlisted files."""
     path = out_dir / fmt.CHECKSUMS
@@ -178,7 +208,6 @@ def _check_card(out_dir: Path, labels: list[str], report: ValidationReport) -> N
 
 def _check_clip(out_dir, split, record, labels, geometry, layers, decode, report) -> None:
     problem = report.problems.append
-    width, height, fps = geometry
     name = f"{split}/{record['file_name']}"
     label_id, label = record.get("label_id"), record.get("label")
     if (
@@ -193,27 +222,8 @@ def _check_clip(out_dir, split, record, labels, geometry, layers, decode, report
             problem(f"{name}: not in the class folder {folder}")
     if record.get("split") != split:
         problem(f"{name}: metadata says split {record.get('split')!r}")
-    path = out_dir / split / record["file_name"]
-    if not path.is_file():
-        problem(f"{name}: missing")
+    if not check_video(out_dir, split, record, geometry, decode, report):
         return
-    report.clips += 1
-    try:
-        info = video.probe(path)
-        count = video.count_frames(path, decode=decode)
-    except Exception as exc:  # noqa: BLE001 - any decoder error is a problem with this file
-        problem(f"{name}: does not decode ({type(exc).__name__}: {exc})")
-        return
-    report.frames += count
-    if count != record.get("frames"):
-        counted = "frames decoded" if decode else "video packets"
-        problem(f"{name}: {count} {counted}, metadata says {record.get('frames')} frames")
-    if (info["width"], info["height"]) != (width, height):
-        problem(f"{name}: {info['width']}x{info['height']}, dataset is {width}x{height}")
-    if info["codec"] != "h264" or info["pix_fmt"] != video.PIX_FMT:
-        problem(f"{name}: {info['codec']} {info['pix_fmt']}, expected h264 {video.PIX_FMT}")
-    if info["fps"] is None or abs(info["fps"] - fps) > 1e-3:
-        problem(f"{name}: {info['fps']} frames/s, dataset is {fps}")
     truth = out_dir / "ground_truth" / f"{record['clip_id']}.npz"
     try:
         arrays = files.read_npz(truth)
@@ -234,7 +244,7 @@ def _check_clip(out_dir, split, record, labels, geometry, layers, decode, report
                 if key is None:
                     continue
                 shape = decoded[key].shape if key in decoded else None
-                if shape != (record.get("frames"), height, width):
+                if shape != (record.get("frames"), geometry[1], geometry[0]):
                     problem(f"layers/{layer_path.name}: {key} shape {shape}")
         except Exception as exc:  # noqa: BLE001
             problem(f"layers/{layer_path.name}: cannot be read ({type(exc).__name__}: {exc})")
