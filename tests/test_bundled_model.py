@@ -70,6 +70,17 @@ def test_export_refusals(tiny_checkpoint, tmp_path, capsys):
     assert "must end in .pt" in capsys.readouterr().err and not bad.exists()
 
 
+def test_the_model_card_names_the_shipped_file():
+    import hashlib
+    import re
+
+    card = (BUNDLED_CHECKPOINT.parent / "README.md").read_text()
+    (listed,) = re.findall(r"\| SHA-256 \| `([0-9a-f]{64})` \|", card)
+    assert hashlib.sha256(BUNDLED_CHECKPOINT.read_bytes()).hexdigest() == listed, (
+        "models/rrcommnet-cpu/rrcommnet-cpu.pt changed: update its card's figures and SHA-256"
+    )
+
+
 def test_bundled_model_loads_with_weights_only():
     blob = torch.load(BUNDLED_CHECKPOINT, map_location="cpu", weights_only=True)
     assert "optimizer" not in blob
