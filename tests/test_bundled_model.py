@@ -38,7 +38,8 @@ def test_export_compact_keeps_the_scores_in_half_the_bytes(
     assert main(["export", "--checkpoint", str(tiny_checkpoint), "--compact", str(out)]) == 0
     assert str(out) in capsys.readouterr().out
     blob = torch.load(out, map_location="cpu", weights_only=True)
-    assert set(blob) == {k for k in COMPACT_KEYS if k in blob} | {"model", "compacted_from"}
+    assert {"format", "config", "class_names", "model", "compacted_from"} <= set(blob)
+    assert set(blob) <= {*COMPACT_KEYS, "model", "compacted_from"}  # no optimizer, no history
     assert "optimizer" not in blob and blob["compacted_from"]["dtype"] == "float16"
     floats = [v for v in blob["model"].values() if v.is_floating_point()]
     assert floats and all(v.dtype == torch.float16 for v in floats)
