@@ -4,6 +4,7 @@ uses it when no --checkpoint is given, naming the right message on clips rendere
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -113,6 +114,20 @@ def test_predict_without_checkpoint_names_the_message(held_out_clips, capsys):
         assert main(["predict", str(clip), "--crops", "10"]) == 0
         named, probability = capsys.readouterr().out.splitlines()[0].split()
         assert named == label, f"{clip.name}: the bundled model said {named} ({probability})"
+
+
+def test_evaluate_without_checkpoint_scores_the_bundled_model_here(
+    held_out_clips, tmp_path, monkeypatch, capsys
+):
+    data = next(iter(held_out_clips.values())).parents[2]
+    monkeypatch.chdir(tmp_path)
+    before = sorted(BUNDLED_CHECKPOINT.parent.iterdir())
+    argv = ["evaluate", "--data", str(data), "--crops", "5", "--no-progress", "--threads", "1"]
+    assert main(argv) == 0
+    assert "accuracy 100.00%" in capsys.readouterr().out
+    report = json.loads((tmp_path / "eval_test" / "rrcommnet-cpu" / "metrics.json").read_text())
+    assert report["checkpoint"] == str(BUNDLED_CHECKPOINT) and report["overall"]["clips"] == 3
+    assert sorted(BUNDLED_CHECKPOINT.parent.iterdir()) == before  # nothing written into models/
 
 
 def test_predict_without_checkpoint_says_where_the_bundled_model_should_be(

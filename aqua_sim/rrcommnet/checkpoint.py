@@ -33,7 +33,7 @@ from aqua_sim.rrcommnet.options import CONFIG_FLAGS
 CHECKPOINT_FORMAT = "aqua-sim-rrcommnet/1"
 
 #: The recognizer that ships with the clone (models/rrcommnet-cpu/README.md is its card):
-#: what ``predict``, ``predict --stream`` and ``export`` use when no --checkpoint is given.
+#: what ``predict`` (also ``--stream``), ``evaluate`` and ``export`` use without --checkpoint.
 BUNDLED_CHECKPOINT = MODELS_DIR / "rrcommnet-cpu" / "rrcommnet-cpu.pt"
 
 # What a compact checkpoint keeps of a run's checkpoint (the rest is for --resume).

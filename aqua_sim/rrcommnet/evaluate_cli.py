@@ -79,9 +79,9 @@ def _evaluate_parser(subparsers) -> None:
     )
     p.add_argument(
         "--checkpoint",
-        required=True,
         action="append",
-        help="best.pt or last.pt of a run; repeat to compare models in one table",
+        help="best.pt or last.pt of a run; repeat to compare models in one table (default: the "
+        "bundled rrcommnet-cpu model, models/rrcommnet-cpu/README.md)",
     )
     p.add_argument("--data", required=True, help="dataset folder")
     p.add_argument(
@@ -94,7 +94,12 @@ def _evaluate_parser(subparsers) -> None:
         help="comma-separated condition ids: score only the split's clips in these waters "
         "(default: all), e.g. the default dataset's five test waters in a larger dataset",
     )
-    p.add_argument("--out", help="report folder (default: <first run folder>/eval_<split>)")
+    p.add_argument(
+        "--out",
+        help="report folder (default: <first run folder>/eval_<split>, or "
+        "conversations_<split> with --conversations; ./eval_<split> or "
+        "./conversations_<split> for the bundled model)",
+    )
     add_runtime_arguments(p)
     p.add_argument(
         "--workers",
@@ -202,6 +207,15 @@ def _print_overall(name: str, summary: dict) -> None:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    if not args.checkpoint:  # the bundled model; its report goes here, not into models/
+        from aqua_sim.rrcommnet.checkpoint import checkpoint_or_bundled
+
+        try:
+            args.checkpoint = [checkpoint_or_bundled(None)]
+        except FileNotFoundError as exc:
+            return user_error(exc)
+        kind = "conversations" if args.conversations else "eval"
+        args.out = args.out or f"{kind}_{args.split}"
     if args.conversations:
         return stream_cli.evaluate_conversations(args)
     from aqua_sim.rrcommnet import data as rdata
