@@ -38,6 +38,7 @@ from aqua_sim.dataset.plan import (
     resolve_inputs,
 )
 from aqua_sim.dataset.pool import Task, run_tasks
+from aqua_sim.dataset.tools import check_video
 from aqua_sim.io import write_json, write_text
 
 
@@ -292,8 +293,6 @@ def validate_conversations(out_dir: Path, description: dict, report, *, decode: 
 
 
 def _check_conversation(out_dir, split, record, labels, geometry, decode, report) -> None:
-    from aqua_sim.dataset.tools import check_video
-
     problem = report.problems.append
     if not check_video(out_dir, split, record, geometry, decode, report):
         return
