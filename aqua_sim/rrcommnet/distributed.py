@@ -121,9 +121,14 @@ def start(processes: Processes, device: torch.device) -> None:
     )
 
 
-def stop(processes: Processes) -> None:
-    """Leave the process group (after the last collective)."""
+def stop(processes: Processes, *, wait: bool = False) -> None:
+    """Leave the process group. ``wait`` (a run that ended normally on every rank): first wait
+    for every rank, so that none tears gloo down and exits while rank 0 still writes its
+    checkpoint, which aborted a rank on exit ("terminate called without an active exception").
+    After an error a rank leaves at once: a barrier could wait for a rank that died."""
     if processes.distributed and dist.is_initialized():
+        if wait:
+            dist.barrier()
         dist.destroy_process_group()
 
 

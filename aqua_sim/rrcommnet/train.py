@@ -345,6 +345,7 @@ def train(options: TrainOptions) -> dict:
     check_run_folder(options)
     device = distributed.pick_device(processes, options.device)
     distributed.start(processes, device)
+    finished = False
     try:
         run = _set_up(options, processes, device)
         if run.checkpoint is not None:
@@ -356,8 +357,9 @@ def train(options: TrainOptions) -> dict:
             last_epoch = min(options.epochs, options.stop_after)
         for epoch in range(run.start_epoch + 1, last_epoch + 1):
             _save_epoch(run, _train_epoch(run, epoch))
+        finished = True
     finally:
-        distributed.stop(processes)
+        distributed.stop(processes, wait=finished)
     return {
         "out": str(run.out),
         "epochs_done": run.history[-1]["epoch"] if run.history else run.start_epoch,
